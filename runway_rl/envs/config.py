@@ -1,0 +1,133 @@
+"""Configuration of the runway inspection task (SI units) and the paper's presets.
+
+`RunwayConfig(**cfg.env)` builds from the Hydra ``env`` node. Every field is
+validated in ``__post_init__``; a bad value raises ``ValueError`` naming the field.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+SHAPES = ("rect", "C", "L")
+DYNAMICS = ("kinematics", "dynamics")
+
+
+@dataclass
+class RunwayConfig:
+    """One inspection task.
+
+    Geometry: the area is ``length`` x ``width`` m centred at the origin, x along the
+    length, split into ``tiles_long`` x ``tiles_wide`` tiles; ``shape`` keeps a subset
+    of them ("rect", "C", "L", or an explicit boolean mask [tiles_long, tiles_wide]).
+    """
+
+    length: float = 4.0  # m, along x
+    width: float = 4.0  # m, along y
+    tiles_long: int = 8
+    tiles_wide: int = 4
+    shape: Any = "rect"  # "rect" | "C" | "L" | nested list of bools [tiles_long][tiles_wide]
+    n_agents: int = 1
+    dt: float = 0.2  # s
+    max_steps: int = 300
+    accel_max: float = 2.0  # m/s², per axis
+    vel_max: float = 4.0  # m/s, per axis
+    delay_steps: int = 3  # D: the applied acceleration is the one commanded D steps earlier
+    action_history: bool = True  # append own last D commands to the observation
+    dynamics: str = "kinematics"  # "kinematics" (ideal) | "dynamics" (point mass + I-controller)
+    mass: float = 0.5  # kg
+    k_i: float = 0.5  # integral gain of the acceleration controller (diag)
+    zero_overspeed_command: bool = True  # authors' rule in dynamics mode
+    proximity_c1: float = 1.0
+    proximity_c2: float = 0.43  # m
+    offrunway_penalty: float = 0.0  # per step, per quad off the area
+    failure_prob: float = 0.0  # probability that one quad fails in an episode (Q > 1)
+    failure_window: float = 30.0  # s, failure time drawn uniformly in [0, window)
+    park_offset: float = 1.0  # m: failed quads are parked this far outside the lower corner
+    init_extent: float = 2.0 / 3.0  # initial positions uniform in ±init_extent·(L, W)
+
+    def __post_init__(self) -> None:
+        def need(cond: bool, name: str, what: str) -> None:
+            if not cond:
+                raise ValueError(
+                    f"RunwayConfig.{name} {what} (got {getattr(self, name)!r})"
+                )
+
+        for name in ("length", "width", "dt", "accel_max", "vel_max", "mass"):
+            v = getattr(self, name)
+            need(isinstance(v, (int, float)) and math.isfinite(v) and v > 0, name,
+                 "must be a finite number > 0")
+        for name in ("tiles_long", "tiles_wide", "n_agents", "max_steps"):
+            need(isinstance(getattr(self, name), int) and getattr(self, name) >= 1, name,
+                 "must be an integer >= 1")
+        need(isinstance(self.delay_steps, int) and self.delay_steps >= 0, "delay_steps",
+             "must be an integer >= 0")
+        need(self.dynamics in DYNAMICS, "dynamics", f"must be one of {DYNAMICS}")
+        for name in ("k_i", "proximity_c1", "offrunway_penalty", "failure_window",
+                     "park_offset", "init_extent"):
+            v = getattr(self, name)
+            need(isinstance(v, (int, float)) and math.isfinite(v) and v >= 0, name,
+                 "must be a finite number >= 0")
+        need(isinstance(self.proximity_c2, (int, float)) and self.proximity_c2 > 0,
+             "proximity_c2", "must be > 0")
+        need(isinstance(self.failure_prob, (int, float)) and 0.0 <= self.failure_prob <= 1.0,
+             "failure_prob", "must lie in [0, 1]")
+        self.tile_mask()  # validates `shape`
+
+    # ----------------------------------------------------------------- geometry
+    @property
+    def tile_size(self) -> tuple[float, float]:
+        """(tile length along x, tile width along y) in m."""
+        return self.length / self.tiles_long, self.width / self.tiles_wide
+
+    @property
+    def n_tiles(self) -> int:
+        """Number of tiles that exist (inside the mask)."""
+        return sum(sum(row) for row in self.tile_mask())
+
+    def tile_mask(self) -> list[list[bool]]:
+        """Boolean mask [tiles_long][tiles_wide]: which tiles exist."""
+        from runway_rl.envs.geometry import shape_mask
+
+        try:
+            mask = shape_mask(self.shape, self.tiles_long, self.tiles_wide)
+        except ValueError as err:
+            raise ValueError(f"RunwayConfig.shape {err}") from None
+        return mask
+
+    def replace(self, **changes: Any) -> "RunwayConfig":
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def _outdoor(**kw: Any) -> RunwayConfig:
+    base = dict(length=124.0, width=12.5, tiles_long=8, tiles_wide=4, accel_max=2.5,
+                vel_max=5.0, max_steps=500, proximity_c2=4.3, park_offset=10.0)
+    base.update(kw)
+    return RunwayConfig(**base)
+
+
+PRESETS: dict[str, Any] = {
+    "indoor": lambda **kw: RunwayConfig(**kw),
+    "outdoor": _outdoor,
+    "grid4x": lambda **kw: _outdoor(**{"tiles_long": 16, "tiles_wide": 8, "max_steps": 1000, **kw}),
+    "grid9x": lambda **kw: _outdoor(**{"tiles_long": 24, "tiles_wide": 12, "max_steps": 1500, **kw}),
+}
+
+
+def preset(name: str, **overrides: Any) -> RunwayConfig:
+    """A paper preset ("indoor", "outdoor", "grid4x", "grid9x") with optional overrides."""
+    if name not in PRESETS:
+        raise ValueError(f"unknown preset {name!r}; known presets: {sorted(PRESETS)}")
+    return PRESETS[name](**overrides)
+
+
+def as_mask_list(mask: Sequence[Sequence[Any]]) -> list[list[bool]]:
+    return [[bool(v) for v in row] for row in mask]
+
+
+__all__ = ["RunwayConfig", "preset", "PRESETS", "SHAPES", "DYNAMICS", "field"]
