@@ -1,0 +1,33 @@
+# Training configuration. Every key is a Hydra override:
+#   python -m runway_rl.train +experiment=outdoor2q seed=3 collector.workers=4
+defaults:
+  - base_train          # typed schema (runway_rl/training/schema.py)
+  - env: indoor
+  - algo: d4pg
+  - collector: local
+  - replay: prioritized
+  - logger: default
+  - eval: default
+  - _self_
+
+name: indoor1q
+seed: 0
+device: auto
+resume: null
+
+trainer:
+  max_updates: 30000
+  updates_per_frame: 0.03125   # 1 update per 32 stored transitions
+  checkpoint_every: 5000
+  learner_threads: 1
+  progress: true
+  max_frames: -1
+
+hydra:
+  run:
+    dir: outputs/${name}/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: multirun/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${name}_${hydra.job.num}
+  job:
+    chdir: false

@@ -1,0 +1,24 @@
+# Indoor facility (paper Sec. 4): 4 m x 4 m, 8 x 4 tiles, ±2 m/s², ±4 m/s, 300 steps (60 s)
+length: 4.0
+width: 4.0
+tiles_long: 8
+tiles_wide: 4
+shape: rect
+n_agents: 1
+dt: 0.2
+max_steps: 300
+accel_max: 2.0
+vel_max: 4.0
+delay_steps: 3
+action_history: true
+dynamics: kinematics
+mass: 0.5
+k_i: 0.5
+zero_overspeed_command: true
+proximity_c1: 1.0
+proximity_c2: 0.43
+offrunway_penalty: 0.0
+failure_prob: 0.0
+failure_window: 30.0
+park_offset: 1.0
+init_extent: 0.6666666666666666

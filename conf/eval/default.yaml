@@ -1,0 +1,7 @@
+# Periodic deterministic evaluation in the dynamics env (the paper's learning curves)
+every_updates: 2000
+n_worlds: 64
+seed: 12345
+dynamics: dynamics
+failure: train        # train: failures drawn as in training; null: none; [agent, time_s]: scripted
+final_n_worlds: 256

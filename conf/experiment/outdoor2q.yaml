@@ -1,0 +1,11 @@
+# @package _global_
+# Outdoor runway, two quads, fault-tolerant: one fails in 50 % of episodes in the first 30 s (Table 1 "2Q": 44.7 s)
+defaults:
+  - override /env: outdoor
+name: outdoor2q
+env:
+  n_agents: 2
+  failure_prob: 0.5
+  failure_window: 30.0
+trainer:
+  max_updates: 300000

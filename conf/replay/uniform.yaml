@@ -1,0 +1,4 @@
+defaults:
+  - prioritized
+  - _self_
+prioritized: false

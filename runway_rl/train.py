@@ -1,0 +1,209 @@
+"""Train D4PG guidance: ``python -m runway_rl.train [+experiment=NAME] [key=value ...]``.
+
+The loop, top to bottom: collect a batch with K worker processes → n-step per-agent
+transitions → replay → gradient updates (D4PG, shared actor and critic) → push weights
+to the workers → evaluate in the dynamics env every ``eval.every_updates`` → log →
+checkpoint every ``trainer.checkpoint_every``. ``resume=RUN_DIR`` continues a killed run.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import random
+import time
+from pathlib import Path
+
+import hydra
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+from tqdm import tqdm
+
+from runway_rl.d4pg import (D4PGLearner, GaussianExploration, TransitionBuilder, make_actor,
+                            make_critic, make_replay_buffer, set_beta)
+from runway_rl.envs import RunwayConfig, RunwayInspectionEnv
+from runway_rl.evaluation.harness import evaluate
+from runway_rl.training import artifacts
+from runway_rl.training.checkpoint import load_checkpoint, rng_state, save_checkpoint, set_rng_state
+from runway_rl.training.collector import default_workers, make_collector
+from runway_rl.training.devices import resolve_device
+from runway_rl.training.loggers import RunLogger
+from runway_rl.training.resume import prepare_run
+from runway_rl.training.validate import eval_failure, support_bounds, validate_config
+
+log = logging.getLogger("runway_rl.train")
+
+
+def run_evaluation(actor, env_cfg: RunwayConfig, cfg: DictConfig, n_worlds: int,
+                   dynamics: str | None = None, failure="cfg") -> dict:
+    """Deterministic evaluation of ``actor`` on the fixed seeded worlds of ``cfg.eval``."""
+    failure = eval_failure(cfg, env_cfg) if failure == "cfg" else failure
+    return evaluate(env_cfg, actor, n_worlds=n_worlds, seed=cfg.eval.seed,
+                    dynamics=dynamics or cfg.eval.dynamics, failure=failure)
+
+
+def final_evaluation(actor, env_cfg: RunwayConfig, cfg: DictConfig) -> dict:
+    """The eval.json of a run: dynamics and kinematics modes on final_n_worlds worlds, and
+    for Q > 1 also with quad 0 failing at 20 s (the paper's flight tests)."""
+    n = cfg.eval.final_n_worlds
+    out = {"dynamics": run_evaluation(actor, env_cfg, cfg, n, "dynamics"),
+           "kinematics": run_evaluation(actor, env_cfg, cfg, n, "kinematics")}
+    if env_cfg.n_agents > 1:
+        out["dynamics_failure_20s"] = run_evaluation(actor, env_cfg, cfg, n, "dynamics", (0, 20.0))
+    return out
+
+
+def train(cfg: DictConfig, run_dir: Path, resume: bool = False) -> dict:
+    """Run (or continue) one training; returns the final counters and evaluation."""
+    env_cfg = validate_config(cfg)
+    torch.set_num_threads(cfg.trainer.learner_threads)
+    device = resolve_device(cfg.device)
+    torch.manual_seed(cfg.seed)
+    np.random.seed(cfg.seed)
+    random.seed(cfg.seed)
+    a = cfg.algo
+    proto = RunwayInspectionEnv(env_cfg, batch_size=1)
+    actor = make_actor(proto.obs_dim, proto.agent_action_spec, hidden=tuple(a.hidden),
+                       activation=a.activation)
+    critic = make_critic(proto.obs_dim, 2, n_atoms=a.n_atoms, hidden=tuple(a.hidden),
+                         activation=a.activation)
+    v_min, v_max = support_bounds(cfg, env_cfg)
+    learner = D4PGLearner(actor, critic, v_min=v_min, v_max=v_max, n_atoms=a.n_atoms,
+                          lr_actor=a.lr_actor, lr_critic=a.lr_critic,
+                          target_eps=a.target_eps, device=device)
+    explore = GaussianExploration(actor, proto.agent_action_spec, sigma_scale=a.noise_scale,
+                                  decay=a.noise_decay)
+    r = cfg.replay
+    replay = make_replay_buffer(capacity=r.capacity, batch_size=a.batch_size,
+                                prioritized=r.prioritized, alpha=r.alpha, beta=r.beta_start,
+                                eps=r.eps, storage=r.storage,
+                                scratch_dir=str(run_dir / "replay_scratch"))
+    builder = TransitionBuilder(gamma=a.gamma, n_steps=a.n_steps)
+    counters = dict(updates=0, frames=0, transitions=0, episodes=0, batches=0, wall_s=0.0)
+    credit, curve, wandb_id = 0.0, [], None
+    if resume:
+        state = load_checkpoint(run_dir, replay=replay)
+        learner.load_state_dict(state["learner"])
+        counters, credit, curve = state["counters"], state["credit"], state["curve"]
+        wandb_id = state.get("wandb_id")
+        set_rng_state(state["rng"])
+        log.info("resumed %s at %s (replay %d)", run_dir, counters, len(replay))
+    workers = cfg.collector.workers if cfg.collector.workers > 0 else default_workers()
+    envs = cfg.collector.envs_per_worker
+    explore.set_episode(_noise_episodes(counters["episodes"], workers * envs, a.noise_episodes))
+    logger = RunLogger(cfg, run_dir, cfg.name, resume_id=wandb_id)
+    t = cfg.trainer
+
+    def checkpoint() -> None:
+        save_checkpoint(run_dir, {
+            "learner": learner.state_dict(), "actor": actor.state_dict(),
+            "counters": dict(counters), "credit": credit, "curve": list(curve),
+            "rng": rng_state(), "config": OmegaConf.to_container(cfg, resolve=True),
+            "wandb_id": logger.wandb_id}, replay=replay)
+
+    def evaluate_now() -> dict:
+        stats = run_evaluation(actor, env_cfg, cfg, cfg.eval.n_worlds)
+        row = {k: counters[k] for k in ("updates", "frames", "episodes", "wall_s")}
+        row.update({k: v for k, v in stats.items() if isinstance(v, (int, float))})
+        curve.append(row)
+        logger.log({f"eval/{k}": v for k, v in row.items() if k not in counters}, counters["updates"])
+        return stats
+
+    collector = make_collector(
+        env_cfg, explore, workers=workers, envs_per_worker=envs,
+        frames_per_batch=cfg.collector.frames_per_batch,
+        threads_per_worker=cfg.collector.threads_per_worker, sync=cfg.collector.sync,
+        seed=cfg.seed + 7919 * counters["batches"], backend=cfg.collector.backend,
+        init_random_frames=0 if resume else cfg.collector.init_random_frames)
+    bar = tqdm(total=t.max_updates, initial=counters["updates"], disable=not t.progress,
+               desc=cfg.name, unit="upd", dynamic_ncols=True)
+    last_eval = evaluate_now() if counters["updates"] == 0 and not curve else {}
+    start, wall0, u0 = time.perf_counter(), counters["wall_s"], counters["updates"]
+    metrics = {}
+    try:
+        for batch in collector:
+            trans = builder(batch)
+            replay.extend(trans)
+            counters["batches"] += 1
+            counters["frames"] += batch.numel()
+            counters["transitions"] += trans.numel()
+            counters["episodes"] += int(batch.get(("next", "done")).sum())
+            explore.set_episode(_noise_episodes(counters["episodes"], workers * envs,
+                                                a.noise_episodes))
+            if len(replay) >= r.warmup:
+                credit += trans.numel() * t.updates_per_frame
+            n_updates = min(int(credit), t.max_updates - counters["updates"])
+            credit -= n_updates
+            for _ in range(n_updates):
+                set_beta(replay, r.beta_start + (r.beta_end - r.beta_start)
+                         * counters["updates"] / t.max_updates)
+                sample = replay.sample().to(device)
+                metrics = learner.update(sample)
+                if r.prioritized:
+                    replay.update_tensordict_priority(sample.to("cpu"))
+                counters["updates"] += 1
+                u = counters["updates"]
+                if u % cfg.logger.log_every == 0:
+                    counters["wall_s"] = wall0 + time.perf_counter() - start
+                    logger.log({**{f"train/{k}": float(v) for k, v in metrics.items()},
+                                "train/sigma": explore.sigma, "train/replay": len(replay),
+                                "train/frames": counters["frames"],
+                                "train/updates_per_s": (u - u0) / max(
+                                    time.perf_counter() - start, 1e-9)}, u)
+                if u % cfg.eval.every_updates == 0:
+                    counters["wall_s"] = wall0 + time.perf_counter() - start
+                    last_eval = evaluate_now()
+                if u % t.checkpoint_every == 0:
+                    counters["wall_s"] = wall0 + time.perf_counter() - start
+                    checkpoint()
+            collector.update_policy_weights_()
+            bar.update(counters["updates"] - bar.n)
+            bar.set_postfix(frames=counters["frames"], succ=_fmt(last_eval.get("success_rate")),
+                            solve_s=_fmt(last_eval.get("solve_time_mean")), refresh=False)
+            if counters["updates"] >= t.max_updates or (
+                    t.max_frames > 0 and counters["frames"] >= t.max_frames):
+                break
+    except KeyboardInterrupt:
+        log.warning("interrupted: writing a checkpoint before leaving")
+        counters["wall_s"] = wall0 + time.perf_counter() - start
+        checkpoint()
+        raise
+    finally:
+        collector.shutdown()
+        bar.close()
+    counters["wall_s"] = wall0 + time.perf_counter() - start
+    checkpoint()
+    result = {"name": cfg.name, "counters": dict(counters), "results": final_evaluation(
+        actor, env_cfg, cfg)}
+    artifacts.save_policy(run_dir / artifacts.POLICY_FILE, actor, env_cfg, a.hidden, a.activation)
+    artifacts.write_json(run_dir / "eval.json", result)
+    artifacts.write_curve(run_dir / "learning_curve.csv", curve)
+    logger.log({f"final/{k}": v for k, v in result["results"]["dynamics"].items()
+                if isinstance(v, (int, float))}, counters["updates"])
+    logger.close()
+    return result
+
+
+def _noise_episodes(episodes: int, n_worlds: int, mode: str) -> float:
+    """Episode index of the noise decay: per world (paper: per actor) or in total."""
+    return episodes / max(1, n_worlds) if mode == "per_world" else float(episodes)
+
+
+def _fmt(x) -> str:
+    return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.3g}"
+
+
+@hydra.main(config_path="../conf", config_name="config", version_base=None)
+def main(cfg: DictConfig) -> None:
+    cfg, run_dir, resume = prepare_run(cfg)
+    result = train(cfg, run_dir, resume=resume)
+    d = result["results"]["dynamics"]
+    print(f"done: {result['counters']['updates']} updates, {result['counters']['frames']} frames, "
+          f"{result['counters']['wall_s']:.0f} s; eval (dynamics, {d.get('n_worlds')} worlds): "
+          f"success {d.get('success_rate')}, solve time {d.get('solve_time_mean')} s; "
+          f"run dir {run_dir}")
+
+
+if __name__ == "__main__":
+    main()

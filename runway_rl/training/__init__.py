@@ -1,0 +1,1 @@
+"""The training run: config schema and validation, collectors, checkpoints, loggers, artefacts."""

@@ -1,0 +1,117 @@
+"""Typed schema of the training configuration, registered in Hydra's ConfigStore.
+
+`conf/config.yaml` starts its defaults list with ``base_train`` (this schema), so an
+unknown key or a value of the wrong type fails at composition, naming the key.
+Value ranges are checked by :func:`runway_rl.training.validate.validate_config`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+from hydra.core.config_store import ConfigStore
+
+from runway_rl.envs.config import RunwayConfig
+
+
+@dataclass
+class AlgoConfig:
+    """D4PG hyper-parameters (paper Appendix A; authors' code values in comments)."""
+
+    name: str = "d4pg"
+    hidden: list[int] = field(default_factory=lambda: [400, 300])
+    activation: str = "relu"
+    n_atoms: int = 51
+    v_min: Optional[float] = None  # None: -v_margin
+    v_max: Optional[float] = None  # None: number of tiles of the area
+    v_margin: float = 0.0  # support starts at -v_margin when v_min is None
+    lr_actor: float = 1e-4
+    lr_critic: float = 1e-4
+    gamma: float = 0.99  # authors' code: 0.95 ** 0.5
+    n_steps: int = 5  # authors' code: 2
+    target_eps: float = 0.001  # soft target update factor per update
+    batch_size: int = 256
+    noise_scale: float = 1.0 / 3.0  # sigma = noise_scale · (a_max − a_min) · decay^episode
+    noise_decay: float = 0.99998  # authors' code: 0.999986
+    noise_episodes: str = "per_world"  # "per_world" (paper: per actor) | "total"
+
+
+@dataclass
+class CollectorConfig:
+    backend: str = "local"  # local (multi-process) | ray | distributed
+    workers: int = -1  # K worker processes; -1: cores − 1 (min 1)
+    envs_per_worker: int = 64  # B worlds per worker
+    frames_per_batch: int = 2048  # world-steps × agents per worker batch (multiple of B)
+    threads_per_worker: int = 1
+    sync: bool = False  # False: MultiAsyncCollector (collection overlaps learning)
+    init_random_frames: int = 0
+
+
+@dataclass
+class ReplayConfig:
+    capacity: int = 1_000_000
+    prioritized: bool = True
+    alpha: float = 0.6
+    beta_start: float = 0.4
+    beta_end: float = 1.0
+    eps: float = 1e-5
+    storage: str = "tensor"  # tensor | memmap
+    warmup: int = 10_000  # samples in the buffer before the first update
+
+
+@dataclass
+class WandbConfig:
+    enabled: bool = True
+    mode: str = "offline"  # offline | online | disabled
+    project: str = "runway_rl"
+
+
+@dataclass
+class LoggerConfig:
+    csv: bool = True
+    tensorboard: bool = False
+    wandb: WandbConfig = field(default_factory=WandbConfig)
+    log_every: int = 200  # updates between scalar logs
+
+
+@dataclass
+class EvalConfig:
+    every_updates: int = 2000
+    n_worlds: int = 64
+    seed: int = 12345
+    dynamics: str = "dynamics"  # kinematics | dynamics
+    failure: Optional[Any] = "train"  # "train" (as in training) | null | [agent, time_s]
+    final_n_worlds: int = 256
+
+
+@dataclass
+class TrainerConfig:
+    max_updates: int = 30_000
+    updates_per_frame: float = 1.0 / 32.0  # gradient updates per stored transition
+    checkpoint_every: int = 5000  # updates
+    learner_threads: int = 1
+    progress: bool = True
+    max_frames: int = -1  # -1: unbounded (stop on max_updates)
+
+
+@dataclass
+class TrainConfig:
+    env: RunwayConfig = field(default_factory=RunwayConfig)
+    algo: AlgoConfig = field(default_factory=AlgoConfig)
+    collector: CollectorConfig = field(default_factory=CollectorConfig)
+    replay: ReplayConfig = field(default_factory=ReplayConfig)
+    logger: LoggerConfig = field(default_factory=LoggerConfig)
+    eval: EvalConfig = field(default_factory=EvalConfig)
+    trainer: TrainerConfig = field(default_factory=TrainerConfig)
+    name: str = "indoor1q"
+    seed: int = 0
+    device: str = "auto"  # auto | cpu | cuda | cuda:N
+    resume: Optional[str] = None
+
+
+def register_configs() -> None:
+    ConfigStore.instance().store(name="base_train", node=TrainConfig)
+
+
+register_configs()

@@ -1,0 +1,117 @@
+"""Value checks on a composed training config, run before anything starts.
+
+Hydra's typed schema already rejects unknown keys and wrong types; this catches values
+out of range. Every error is a ``ConfigError`` (a ValueError) naming the key.
+"""
+
+from __future__ import annotations
+
+from omegaconf import DictConfig, OmegaConf
+
+from runway_rl.envs import RunwayConfig
+from runway_rl.training.collector import BACKENDS
+
+
+class ConfigError(ValueError):
+    """A configuration value is invalid; the message names the key."""
+
+
+def _need(cond: bool, key: str, what: str, value) -> None:
+    if not cond:
+        raise ConfigError(f"{key} {what} (got {value!r})")
+
+
+def env_config(cfg: DictConfig) -> RunwayConfig:
+    """Build the RunwayConfig of ``cfg.env``; its own checks name the field as env.<field>."""
+    try:
+        return RunwayConfig(**OmegaConf.to_container(cfg.env, resolve=True))
+    except (ValueError, TypeError) as err:
+        raise ConfigError(f"env: {err}") from None
+
+
+def validate_config(cfg: DictConfig) -> RunwayConfig:
+    """Check every section's values; returns the env config."""
+    env = env_config(cfg)
+    a, c, r, e, t = cfg.algo, cfg.collector, cfg.replay, cfg.eval, cfg.trainer
+    _need(a.name == "d4pg", "algo.name", "must be 'd4pg'", a.name)
+    _need(len(a.hidden) >= 1 and all(h >= 1 for h in a.hidden), "algo.hidden",
+          "must be a non-empty list of positive layer sizes", list(a.hidden))
+    _need(a.activation in ("relu", "tanh", "elu", "leaky_relu"), "algo.activation",
+          "must be relu, tanh, elu or leaky_relu", a.activation)
+    _need(a.n_atoms >= 2, "algo.n_atoms", "must be >= 2", a.n_atoms)
+    _need(0.0 < a.gamma <= 1.0, "algo.gamma", "must lie in (0, 1]", a.gamma)
+    _need(a.n_steps >= 1, "algo.n_steps", "must be >= 1", a.n_steps)
+    for key in ("lr_actor", "lr_critic"):
+        _need(a[key] > 0, f"algo.{key}", "must be > 0", a[key])
+    _need(0.0 < a.target_eps <= 1.0, "algo.target_eps", "must lie in (0, 1]", a.target_eps)
+    _need(a.batch_size >= 1, "algo.batch_size", "must be >= 1", a.batch_size)
+    _need(a.noise_scale >= 0, "algo.noise_scale", "must be >= 0", a.noise_scale)
+    _need(0.0 < a.noise_decay <= 1.0, "algo.noise_decay", "must lie in (0, 1]", a.noise_decay)
+    _need(a.noise_episodes in ("per_world", "total"), "algo.noise_episodes",
+          "must be 'per_world' or 'total'", a.noise_episodes)
+    v_min, v_max = support_bounds(cfg, env)
+    _need(v_max > v_min, "algo.v_max", f"must exceed v_min={v_min}", v_max)
+
+    _need(c.backend in BACKENDS, "collector.backend", f"must be one of {BACKENDS}", c.backend)
+    _need(c.workers == -1 or c.workers >= 1, "collector.workers", "must be -1 (auto) or >= 1",
+          c.workers)
+    _need(c.envs_per_worker >= 1, "collector.envs_per_worker", "must be >= 1", c.envs_per_worker)
+    _need(c.frames_per_batch >= c.envs_per_worker and c.frames_per_batch % c.envs_per_worker == 0,
+          "collector.frames_per_batch", f"must be a positive multiple of envs_per_worker "
+          f"({c.envs_per_worker})", c.frames_per_batch)
+    _need(c.threads_per_worker >= 1, "collector.threads_per_worker", "must be >= 1",
+          c.threads_per_worker)
+
+    _need(r.capacity >= a.batch_size, "replay.capacity", f"must be >= algo.batch_size "
+          f"({a.batch_size})", r.capacity)
+    _need(r.alpha >= 0, "replay.alpha", "must be >= 0", r.alpha)
+    for key in ("beta_start", "beta_end"):
+        _need(0.0 <= r[key] <= 1.0, f"replay.{key}", "must lie in [0, 1]", r[key])
+    _need(r.eps > 0, "replay.eps", "must be > 0", r.eps)
+    _need(r.storage in ("tensor", "memmap"), "replay.storage", "must be 'tensor' or 'memmap'",
+          r.storage)
+    _need(r.warmup >= a.batch_size, "replay.warmup", f"must be >= algo.batch_size "
+          f"({a.batch_size})", r.warmup)
+
+    _need(e.every_updates >= 1, "eval.every_updates", "must be >= 1", e.every_updates)
+    _need(e.n_worlds >= 1 and e.final_n_worlds >= 1, "eval.n_worlds",
+          "and eval.final_n_worlds must be >= 1", (e.n_worlds, e.final_n_worlds))
+    _need(e.dynamics in ("kinematics", "dynamics"), "eval.dynamics",
+          "must be 'kinematics' or 'dynamics'", e.dynamics)
+    eval_failure(cfg, env)  # validates eval.failure
+
+    _need(t.max_updates >= 1, "trainer.max_updates", "must be >= 1", t.max_updates)
+    _need(t.updates_per_frame > 0, "trainer.updates_per_frame", "must be > 0",
+          t.updates_per_frame)
+    _need(t.checkpoint_every >= 1, "trainer.checkpoint_every", "must be >= 1",
+          t.checkpoint_every)
+    _need(t.learner_threads >= 1, "trainer.learner_threads", "must be >= 1", t.learner_threads)
+    _need(isinstance(cfg.device, str) and (cfg.device in ("auto", "cpu")
+                                           or cfg.device.startswith("cuda")),
+          "device", "must be auto, cpu, cuda or cuda:N", cfg.device)
+    return env
+
+
+def support_bounds(cfg: DictConfig, env: RunwayConfig) -> tuple[float, float]:
+    """Critic support [v_min, v_max]: default [−v_margin, number of tiles]."""
+    a = cfg.algo
+    v_min = -float(a.v_margin) if a.v_min is None else float(a.v_min)
+    v_max = float(env.n_tiles) if a.v_max is None else float(a.v_max)
+    return v_min, v_max
+
+
+def eval_failure(cfg: DictConfig, env: RunwayConfig):
+    """The evaluation's failure setting: None, "random", or (agent, time_s)."""
+    f = cfg.eval.failure
+    if f is None:
+        return None
+    if f == "train":
+        return "random" if env.failure_prob > 0 and env.n_agents > 1 else None
+    if f == "random":
+        return "random"
+    f = OmegaConf.to_container(f) if not isinstance(f, (list, tuple)) else f
+    ok = (isinstance(f, (list, tuple)) and len(f) == 2 and isinstance(f[0], int)
+          and 0 <= f[0] < env.n_agents and float(f[1]) >= 0)
+    _need(ok, "eval.failure", f"must be null, 'train', 'random' or [agent in 0..{env.n_agents - 1}"
+          f", time_s >= 0]", f)
+    return int(f[0]), float(f[1])
