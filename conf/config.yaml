@@ -16,7 +16,7 @@ device: auto
 resume: null
 
 trainer:
-  max_updates: 30000
+  max_updates: 100000
   updates_per_frame: 0.03125   # 1 update per 32 stored transitions
   checkpoint_every: 5000
   learner_threads: 1

@@ -1,0 +1,9 @@
+# @package _global_
+# Outdoor runway, two quads, never a failure (paper Table 1 "2QN": 38.5 s)
+defaults:
+  - override /env: outdoor
+name: outdoor2qn
+env:
+  n_agents: 2
+trainer:
+  max_updates: 300000

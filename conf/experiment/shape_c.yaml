@@ -1,0 +1,11 @@
+# @package _global_
+# C-shaped area on the outdoor 8 x 4 grid, two fault-tolerant quads (paper "2Q C-shape": 27.6 s)
+defaults:
+  - override /env: outdoor
+name: shape_c
+env:
+  n_agents: 2
+  shape: C
+  failure_prob: 0.5
+trainer:
+  max_updates: 300000

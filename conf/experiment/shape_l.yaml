@@ -1,0 +1,11 @@
+# @package _global_
+# L-shaped area on the outdoor 8 x 4 grid, two fault-tolerant quads (paper "2Q L-shape": 25.6 s)
+defaults:
+  - override /env: outdoor
+name: shape_l
+env:
+  n_agents: 2
+  shape: L
+  failure_prob: 0.5
+trainer:
+  max_updates: 300000

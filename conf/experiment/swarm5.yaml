@@ -1,0 +1,10 @@
+# @package _global_
+# Swarm of 5 quads on the outdoor runway, no failures, c2 = 1.08 m (paper Sec. 4, swarms)
+defaults:
+  - override /env: outdoor
+name: swarm5
+env:
+  n_agents: 5
+  proximity_c2: 1.08
+trainer:
+  max_updates: 300000

@@ -1,0 +1,10 @@
+# @package _global_
+# Swarm of 8 quads on the outdoor runway, no failures, c2 = 1.08 m (paper Sec. 4, swarms)
+defaults:
+  - override /env: outdoor
+name: swarm8
+env:
+  n_agents: 8
+  proximity_c2: 1.08
+trainer:
+  max_updates: 300000
