@@ -24,6 +24,8 @@ trainer:
   max_frames: -1
 
 hydra:
+  searchpath:
+    - file://sweeps   # multirun definitions: +sweep=NAME (run from the repo root)
   run:
     dir: outputs/${name}/${now:%Y-%m-%d_%H-%M-%S}
   sweep:
