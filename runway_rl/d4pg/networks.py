@@ -1,0 +1,128 @@
+"""D4PG actor and distributional critic (paper Appendix A), one set of weights for all agents.
+
+Both are ``TensorDictModule``-likes on the env's nested keys, so they run on any leading
+batch: [B, Q] worlds x agents from the env, [N] flat transitions from the replay buffer.
+
+    actor  : ("agents", "observation") [..., O]  ->  ("agents", "action") [..., A] (in bounds)
+    critic : ("agents", "observation") [..., O], ("agents", "action") [..., A]
+             ->  ("agents", "q_logits") [..., n_atoms]  (softmax = return distribution)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from tensordict.nn import TensorDictModule, TensorDictSequential
+from torch import nn
+from torchrl.data import Bounded
+from torchrl.modules import MLP, TanhModule
+
+OBS_KEY = ("agents", "observation")
+ACTION_KEY = ("agents", "action")
+LOGITS_KEY = ("agents", "q_logits")
+
+class TensorOutModule(TensorDictModule):
+    """``TensorDictModule`` that writes plain-tensor outputs with ``td.set`` directly.
+
+    Workaround for tensordict 0.14.3: the stock ``_write_to_tensordict`` wraps every output
+    in ``TensorDict.from_any``, which ends in ``importlib.util.find_spec("pandas")``, a
+    ~150 µs path search per output on this machine when pandas is not installed (five
+    module calls per D4PG update, one per policy step). Non-tensor outputs take the
+    stock path.
+    """
+
+    def _write_to_tensordict(self, tensordict, tensors, tensordict_out=None, out_keys=None):
+        if (tensordict_out is None and self.inplace is True and out_keys is None
+                and len(tensors) == len(self.out_keys_source)
+                and all(type(t) is torch.Tensor for t in tensors)):
+            for key, tensor in zip(self.out_keys_source, tensors):
+                if key != "_":
+                    tensordict.set(key, tensor)
+            return tensordict
+        return super()._write_to_tensordict(tensordict, tensors, tensordict_out, out_keys)
+
+
+ACTIVATIONS: dict[str, type[nn.Module]] = {
+    "relu": nn.ReLU, "elu": nn.ELU, "tanh": nn.Tanh, "leaky_relu": nn.LeakyReLU,
+    "gelu": nn.GELU, "silu": nn.SiLU,
+}
+
+
+def activation_class(name: str) -> type[nn.Module]:
+    """nn.Module class for an activation name (a key of ``ACTIVATIONS``)."""
+    if name not in ACTIVATIONS:
+        raise ValueError(f"unknown activation {name!r}; known: {sorted(ACTIVATIONS)}")
+    return ACTIVATIONS[name]
+
+
+def _check_sizes(obs_dim: int, hidden: Sequence[int], min_layers: int) -> tuple[int, ...]:
+    if not isinstance(obs_dim, int) or obs_dim < 1:
+        raise ValueError(f"obs_dim must be an integer >= 1 (got {obs_dim!r})")
+    hidden = tuple(hidden)
+    if len(hidden) < min_layers or not all(isinstance(h, int) and h >= 1 for h in hidden):
+        raise ValueError(f"hidden must hold at least {min_layers} integer sizes >= 1 "
+                         f"(got {hidden!r})")
+    return hidden
+
+
+def make_actor(obs_dim: int, action_spec: Bounded, hidden: Sequence[int] = (400, 300),
+               activation: str = "relu") -> TensorDictSequential:
+    """Deterministic policy: MLP(obs_dim -> hidden -> A), tanh scaled to the spec's bounds.
+
+    ``action_spec`` is the unbatched per-agent spec (``env.agent_action_spec``, shape (A,),
+    m/s²); a batched spec would bake the env's [B, Q] into the module.
+    """
+    hidden = _check_sizes(obs_dim, hidden, 1)
+    if not isinstance(action_spec, Bounded):
+        raise ValueError(f"action_spec must be a torchrl Bounded spec "  # noqa: TRY004
+                         f"(got {type(action_spec).__name__})")
+    if action_spec.ndim != 1:
+        raise ValueError(f"action_spec must be unbatched with shape (A,), got "
+                         f"{tuple(action_spec.shape)}; use env.agent_action_spec")
+    mlp = MLP(in_features=obs_dim, out_features=action_spec.shape[-1], num_cells=hidden,
+              activation_class=activation_class(activation), device=action_spec.device)
+    # the MLP writes the pre-activation to the action key, TanhModule squashes it in place
+    return TensorDictSequential(
+        TensorOutModule(mlp, in_keys=[OBS_KEY], out_keys=[ACTION_KEY]),
+        TanhModule(in_keys=[ACTION_KEY], out_keys=[ACTION_KEY], spec=action_spec),
+    )
+
+
+class ActionJoinCritic(nn.Module):
+    """Critic body whose action joins at the last hidden layer (paper Appendix A).
+
+    state -> hidden[0] -> ... -> hidden[-2] (activated), then
+    h = act(W_s·state_feat + W_a·action + b) of size hidden[-1], then a linear head to
+    ``n_atoms`` logits. Hand-written: TorchRL's MLP/ValueOperator only concatenate
+    observation and action at the input.
+    """
+
+    def __init__(self, obs_dim: int, action_dim: int, n_atoms: int = 51,
+                 hidden: Sequence[int] = (400, 300), activation: str = "relu"):
+        super().__init__()
+        hidden = _check_sizes(obs_dim, hidden, 2)
+        if not isinstance(action_dim, int) or action_dim < 1:
+            raise ValueError(f"action_dim must be an integer >= 1 (got {action_dim!r})")
+        if not isinstance(n_atoms, int) or n_atoms < 2:
+            raise ValueError(f"n_atoms must be an integer >= 2 (got {n_atoms!r})")
+        act = activation_class(activation)
+        self.state_net = MLP(in_features=obs_dim, out_features=hidden[-2],
+                             num_cells=hidden[:-2], activation_class=act,
+                             activate_last_layer=True)
+        self.join_state = nn.Linear(hidden[-2], hidden[-1])
+        self.join_action = nn.Linear(action_dim, hidden[-1], bias=False)
+        self.join_act = act()
+        self.head = nn.Linear(hidden[-1], n_atoms)
+
+    def forward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """observation [..., O], action [..., A] -> logits [..., n_atoms]."""
+        h = self.join_state(self.state_net(observation)) + self.join_action(action)
+        return self.head(self.join_act(h))
+
+
+def make_critic(obs_dim: int, action_dim: int, n_atoms: int = 51,
+                hidden: Sequence[int] = (400, 300), activation: str = "relu") -> TensorOutModule:
+    """Distributional critic Z(s, a): logits over ``n_atoms`` return atoms."""
+    body = ActionJoinCritic(obs_dim, action_dim, n_atoms, hidden, activation)
+    return TensorOutModule(body, in_keys=[OBS_KEY, ACTION_KEY], out_keys=[LOGITS_KEY])

@@ -1,0 +1,142 @@
+"""Replay: only working quads' transitions are stored, priorities steer sampling, checkpoints."""
+
+import numpy as np
+import pytest
+import torch
+from tensordict import TensorDict
+
+from runway_rl.d4pg import (
+    TransitionBuilder,
+    annealed_beta,
+    make_actor,
+    make_replay_buffer,
+    set_beta,
+)
+from runway_rl.envs import RunwayInspectionEnv, preset
+
+
+def items(n):
+    return TensorDict({"agents": {"observation": torch.arange(n, dtype=torch.float32)[:, None]
+                                  .expand(n, 4).clone()},
+                       "gamma": torch.ones(n, 1)}, [n])
+
+
+def test_failed_quad_transitions_never_enter_the_buffer():
+    torch.manual_seed(0)
+    cfg = preset("outdoor", n_agents=3, failure_prob=1.0, failure_window=2.0, max_steps=25)
+    env = RunwayInspectionEnv(cfg, batch_size=6, seed=2)
+    actor = make_actor(env.obs_dim, env.agent_action_spec, hidden=(16, 16))
+    with torch.no_grad():
+        ro = env.rollout(40, actor, break_when_any_done=False)
+    alive = ro["next", "agents", "alive"]
+    assert (~alive).any()
+    rb = make_replay_buffer(capacity=10_000, batch_size=64)
+    rb.extend(TransitionBuilder(0.99, 5)(ro))
+    assert len(rb) == int(alive.sum())
+    stored = rb.storage[: len(rb)]
+    parked = (env.park / env.p_scale).float()
+    for key in [("agents", "observation"), ("next", "agents", "observation")]:
+        assert not torch.isclose(stored[key][:, :2], parked, atol=1e-6).all(-1).any()
+
+
+def test_priorities_update_and_steer_sampling():
+    rb = make_replay_buffer(capacity=1000, batch_size=500, alpha=0.6, beta=0.4, eps=1e-5,
+                            generator=torch.Generator().manual_seed(0))
+    rb.extend(items(100))
+    s = rb.sample()
+    assert "priority_weight" in s.keys() and "index" in s.keys()  # noqa: SIM118
+    everything = items(100)
+    everything["index"] = torch.arange(100)
+    everything["td_error"] = torch.where(torch.arange(100) < 10, 100.0, 1.0)
+    rb.update_tensordict_priority(everything)
+    hits, n = 0, 0
+    for _ in range(20):
+        s = rb.sample()
+        hot = s["index"] < 10
+        hits, n = hits + int(hot.sum()), n + len(hot)
+    p_hot, p_cold = (100 + 1e-5) ** 0.6, (1 + 1e-5) ** 0.6
+    expected = 10 * p_hot / (10 * p_hot + 90 * p_cold)  # 0.638
+    assert hits / n == pytest.approx(expected, abs=0.03)
+    # importance weights (p_i / p_min)^(-beta), 1 for the least likely items
+    torch.testing.assert_close(s["priority_weight"][hot], torch.full((int(hot.sum()),),
+                               (p_hot / p_cold) ** -0.4), rtol=1e-4, atol=0)
+    torch.testing.assert_close(s["priority_weight"][~hot], torch.ones(int((~hot).sum())))
+    set_beta(rb, 1.0)
+    s = rb.sample()
+    torch.testing.assert_close(s["priority_weight"][s["index"] < 10].max(),
+                               torch.tensor(p_cold / p_hot), rtol=1e-4, atol=0)
+
+
+def test_generator_makes_sampling_reproducible():
+    for prioritized in (True, False):
+        draws = []
+        for _ in range(2):
+            rb = make_replay_buffer(capacity=100, batch_size=32, prioritized=prioritized,
+                                    generator=torch.Generator().manual_seed(3))
+            rb.extend(items(100))
+            draws.append(rb.sample()["agents", "observation"][:, 0])
+        assert torch.equal(draws[0], draws[1])
+        assert len(set(draws[0].tolist())) > 10
+
+
+def test_uniform_buffer_and_beta_schedule():
+    rb = make_replay_buffer(capacity=50, batch_size=8, prioritized=False)
+    rb.extend(items(60))
+    assert len(rb) == 50  # ring buffer
+    s = rb.sample()
+    assert s.batch_size == (8,) and "priority_weight" not in s.keys()  # noqa: SIM118
+    set_beta(rb, 0.7)  # no-op, no error
+    assert annealed_beta(0.0) == 0.4 and annealed_beta(0.5) == pytest.approx(0.7)
+    assert annealed_beta(2.0) == 1.0
+
+
+@pytest.mark.parametrize("storage", ["tensor", "memmap"])
+def test_dumps_loads_round_trip(tmp_path, storage):
+    def make(name):
+        scratch = str(tmp_path / name) if storage == "memmap" else None
+        return make_replay_buffer(capacity=200, batch_size=16, storage=storage,
+                                  scratch_dir=scratch)
+
+    rb = make("scratch")
+    rb.extend(items(120))
+    upd = items(120)
+    upd["index"] = torch.arange(120)
+    upd["td_error"] = torch.linspace(0.1, 5.0, 120)
+    rb.update_tensordict_priority(upd)
+    rb.dumps(tmp_path / "ckpt")
+    back = make("scratch2")
+    back.loads(tmp_path / "ckpt")
+    assert len(back) == 120
+    assert torch.equal(back.storage[:120]["agents", "observation"],
+                       rb.storage[:120]["agents", "observation"])
+    np.random.seed(5)  # TorchRL's prioritised sampler draws from NumPy's global RNG
+    a = rb.sample()
+    np.random.seed(5)
+    b = back.sample()
+    assert torch.equal(a["index"], b["index"])
+    torch.testing.assert_close(a["priority_weight"], b["priority_weight"])
+
+
+def test_memmap_scratch_dir_must_be_empty_unless_cleared(tmp_path):
+    scratch = tmp_path / "scratch"
+    rb = make_replay_buffer(capacity=50, storage="memmap", scratch_dir=str(scratch))
+    rb.extend(items(10))
+    rb.dumps(tmp_path / "ckpt")
+    del rb
+    with pytest.raises(ValueError, match="is not empty"):
+        make_replay_buffer(capacity=50, storage="memmap", scratch_dir=str(scratch))
+    resumed = make_replay_buffer(capacity=50, storage="memmap", scratch_dir=str(scratch),
+                                 clear_scratch=True)
+    resumed.loads(tmp_path / "ckpt")
+    resumed.extend(items(5))
+    assert len(resumed) == 15
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"capacity": 0}, "capacity"), ({"batch_size": 0}, "batch_size"),
+    ({"storage": "disk"}, "storage"), ({"alpha": -1.0}, "alpha"), ({"eps": 0.0}, "eps"),
+    ({"scratch_dir": "/tmp/x"}, "scratch_dir"),
+])
+def test_bad_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        make_replay_buffer(**kwargs)
