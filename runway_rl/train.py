@@ -12,6 +12,7 @@ import logging
 import math
 import random
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import hydra
@@ -24,7 +25,7 @@ from runway_rl.d4pg import (D4PGLearner, GaussianExploration, TransitionBuilder,
                             make_critic, make_replay_buffer, set_beta)
 from runway_rl.envs import RunwayConfig, RunwayInspectionEnv
 from runway_rl.evaluation.harness import evaluate
-from runway_rl.training import artifacts
+from runway_rl.training import artifacts, schema  # noqa: F401  (schema registers base_train)
 from runway_rl.training.checkpoint import load_checkpoint, rng_state, save_checkpoint, set_rng_state
 from runway_rl.training.collector import default_workers, make_collector
 from runway_rl.training.devices import resolve_device
@@ -33,6 +34,7 @@ from runway_rl.training.resume import prepare_run
 from runway_rl.training.validate import eval_failure, support_bounds, validate_config
 
 log = logging.getLogger("runway_rl.train")
+CONF_DIR = str(Path(__file__).resolve().parents[1] / "conf")  # the repo's conf/
 
 
 def run_evaluation(actor, env_cfg: RunwayConfig, cfg: DictConfig, n_worlds: int,
@@ -54,15 +56,32 @@ def final_evaluation(actor, env_cfg: RunwayConfig, cfg: DictConfig) -> dict:
     return out
 
 
-def train(cfg: DictConfig, run_dir: Path, resume: bool = False) -> dict:
-    """Run (or continue) one training; returns the final counters and evaluation."""
+@dataclass
+class Components:
+    """Everything a training run is made of (built fresh or restored from a checkpoint)."""
+
+    env_cfg: RunwayConfig
+    device: torch.device
+    actor: object
+    learner: D4PGLearner
+    explore: GaussianExploration
+    replay: object
+    builder: TransitionBuilder
+    counters: dict
+    credit: float = 0.0
+    curve: list = field(default_factory=list)
+    wandb_id: str | None = None
+
+
+def build_components(cfg: DictConfig, run_dir: Path, resume: bool = False) -> Components:
+    """Networks, learner, exploration, replay and counters; restored when ``resume``."""
     env_cfg = validate_config(cfg)
     torch.set_num_threads(cfg.trainer.learner_threads)
     device = resolve_device(cfg.device)
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
     random.seed(cfg.seed)
-    a = cfg.algo
+    a, r = cfg.algo, cfg.replay
     proto = RunwayInspectionEnv(env_cfg, batch_size=1)
     actor = make_actor(proto.obs_dim, proto.agent_action_spec, hidden=tuple(a.hidden),
                        activation=a.activation)
@@ -74,21 +93,33 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False) -> dict:
                           target_eps=a.target_eps, device=device)
     explore = GaussianExploration(actor, proto.agent_action_spec, sigma_scale=a.noise_scale,
                                   decay=a.noise_decay)
-    r = cfg.replay
     replay = make_replay_buffer(capacity=r.capacity, batch_size=a.batch_size,
                                 prioritized=r.prioritized, alpha=r.alpha, beta=r.beta_start,
                                 eps=r.eps, storage=r.storage,
-                                scratch_dir=str(run_dir / "replay_scratch"))
-    builder = TransitionBuilder(gamma=a.gamma, n_steps=a.n_steps)
-    counters = dict(updates=0, frames=0, transitions=0, episodes=0, batches=0, wall_s=0.0)
-    credit, curve, wandb_id = 0.0, [], None
+                                scratch_dir=str(run_dir / "replay_scratch")
+                                if r.storage == "memmap" else None)
+    parts = Components(env_cfg, device, actor, learner, explore, replay,
+                       TransitionBuilder(gamma=a.gamma, n_steps=a.n_steps),
+                       dict(updates=0, frames=0, transitions=0, episodes=0, batches=0,
+                            replay_size=0, wall_s=0.0))
     if resume:
         state = load_checkpoint(run_dir, replay=replay)
         learner.load_state_dict(state["learner"])
-        counters, credit, curve = state["counters"], state["credit"], state["curve"]
-        wandb_id = state.get("wandb_id")
+        parts.counters, parts.credit = state["counters"], state["credit"]
+        parts.curve, parts.wandb_id = state["curve"], state.get("wandb_id")
         set_rng_state(state["rng"])
-        log.info("resumed %s at %s (replay %d)", run_dir, counters, len(replay))
+        log.info("resumed %s at %s (replay %d)", run_dir, parts.counters, len(replay))
+    return parts
+
+
+def train(cfg: DictConfig, run_dir: Path, resume: bool = False,
+          parts: Components | None = None) -> dict:
+    """Run (or continue) one training; returns the final counters and evaluation."""
+    parts = parts or build_components(cfg, run_dir, resume)
+    env_cfg, device, actor, learner = parts.env_cfg, parts.device, parts.actor, parts.learner
+    explore, replay, builder, counters = parts.explore, parts.replay, parts.builder, parts.counters
+    credit, curve, a, r = parts.credit, parts.curve, cfg.algo, cfg.replay
+    wandb_id = parts.wandb_id
     workers = cfg.collector.workers if cfg.collector.workers > 0 else default_workers()
     envs = cfg.collector.envs_per_worker
     explore.set_episode(_noise_episodes(counters["episodes"], workers * envs, a.noise_episodes))
@@ -96,6 +127,7 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False) -> dict:
     t = cfg.trainer
 
     def checkpoint() -> None:
+        counters["replay_size"] = len(replay)
         save_checkpoint(run_dir, {
             "learner": learner.state_dict(), "actor": actor.state_dict(),
             "counters": dict(counters), "credit": credit, "curve": list(curve),
@@ -194,7 +226,7 @@ def _fmt(x) -> str:
     return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.3g}"
 
 
-@hydra.main(config_path="../conf", config_name="config", version_base=None)
+@hydra.main(config_path=CONF_DIR, config_name="config", version_base=None)
 def main(cfg: DictConfig) -> None:
     cfg, run_dir, resume = prepare_run(cfg)
     result = train(cfg, run_dir, resume=resume)

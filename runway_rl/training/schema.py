@@ -44,7 +44,7 @@ class CollectorConfig:
     envs_per_worker: int = 64  # B worlds per worker
     frames_per_batch: int = 2048  # world-steps × agents per worker batch (multiple of B)
     threads_per_worker: int = 1
-    sync: bool = False  # False: MultiAsyncCollector (collection overlaps learning)
+    sync: bool = True  # True: MultiSyncCollector (reproducible); False: MultiAsyncCollector
     init_random_frames: int = 0
 
 
