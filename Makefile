@@ -4,7 +4,7 @@ VENV    := .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
-.PHONY: install test train bench lint clean
+.PHONY: install test train bench lint clean figures table animation
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -24,6 +24,15 @@ train: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/env_throughput.py
 	$(BIN)/python benchmarks/learner_throughput.py
+
+figures: $(STAMP)
+	$(BIN)/python -m runway_rl.figures --results results --out figures
+
+table: $(STAMP)
+	$(BIN)/python -m runway_rl.table --results results --out figures
+
+animation: $(STAMP)
+	$(BIN)/python -m runway_rl.animate --out figures/flight_2q_failure.gif
 
 lint: $(STAMP)
 	$(BIN)/ruff check runway_rl tests benchmarks

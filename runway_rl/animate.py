@@ -1,0 +1,47 @@
+"""One command for an animation of a 2-quad flight with a failure:
+
+    python -m runway_rl.animate [--run results/outdoor2q | --guidance planner] [--fail-at 20]
+                                [--out figures/flight.gif]
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import torch
+
+from runway_rl.envs import preset
+from runway_rl.evaluation.initial_conditions import initial_positions
+from runway_rl.figures import SEED, failure_at
+from runway_rl.plots.animation import animate_flight
+from runway_rl.plots.record import record_flight
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description="Animate a flight (GIF)")
+    ap.add_argument("--run", type=Path, default=None, help="trained run dir or results/NAME")
+    ap.add_argument("--guidance", default="planner", help="baseline when no --run is given")
+    ap.add_argument("--fail-at", type=float, default=8.0, help="quad 0 fails at (s); <0: never")
+    ap.add_argument("--seed", type=int, default=SEED)
+    ap.add_argument("--out", type=Path, default=Path("figures/flight.gif"))
+    args = ap.parse_args(argv)
+    torch.set_num_threads(1)
+    if args.run is not None:
+        from runway_rl.training.artifacts import load_policy
+
+        guidance, cfg = load_policy(args.run)
+        cfg = cfg.replace(dynamics="dynamics")
+        title = args.run.name
+    else:
+        from runway_rl.guidance import make_guidance
+
+        cfg = preset("outdoor", n_agents=2)
+        guidance, title = make_guidance(args.guidance, cfg), args.guidance
+    fail = failure_at(cfg, args.fail_at) if args.fail_at >= 0 and cfg.n_agents > 1 else None
+    flight = record_flight(cfg, guidance, initial_positions(cfg, 1, args.seed), fail)
+    print(animate_flight(flight, args.out, title))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,101 @@
+"""Build every figure from run directories / ``results/`` (no retraining).
+
+    python -m runway_rl.figures [--results results] [--out figures]
+
+Writes under ``--out``: ``learning_curves.{png,pdf}`` (all trained results, one line
+per seed: ``results/NAME`` or ``results/NAME/seed*``), ``trajectory_<NAME>.{png,pdf}``
+for each trained policy (and ``_failure20s`` for multi-quad ones), and
+``trajectory_baseline_<guidance>_<case>`` for the planner and the zigzag.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import torch
+
+from runway_rl.envs import RunwayConfig, preset
+from runway_rl.evaluation.initial_conditions import initial_positions
+from runway_rl.plots.learning_curves import plot_learning_curves
+from runway_rl.plots.record import record_flight
+from runway_rl.plots.trajectories import plot_trajectory
+from runway_rl.training.artifacts import load_policy
+
+SEED = 12345  # the evaluation seed of conf/eval/default.yaml
+
+
+def find_results(root: Path) -> dict[str, list[Path]]:
+    """NAME → run dirs holding a policy (``root/NAME`` or ``root/NAME/<seed dirs>``)."""
+    found: dict[str, list[Path]] = {}
+    for d in sorted(p for p in root.glob("*") if p.is_dir()):
+        runs = [d] if (d / "policy.pt").exists() else sorted(
+            s for s in d.glob("*") if (s / "policy.pt").exists())
+        if runs:
+            found[d.name] = runs
+    return found
+
+
+def failure_at(env_cfg: RunwayConfig, time_s: float, agent: int = 0) -> torch.Tensor:
+    f = torch.full((1, env_cfg.n_agents), -1, dtype=torch.long)
+    f[0, agent] = int(round(time_s / env_cfg.dt))
+    return f
+
+
+def trajectory_figures(name: str, run: Path, out: Path) -> list[Path]:
+    actor, env_cfg = load_policy(run)
+    env_cfg = env_cfg.replace(dynamics="dynamics")
+    start = initial_positions(env_cfg, 1, SEED)
+    paths = plot_trajectory(record_flight(env_cfg, actor, start), out / f"trajectory_{name}",
+                            f"{name} (learned, dynamics)")
+    if env_cfg.n_agents > 1:
+        fl = record_flight(env_cfg, actor, start, failure_at(env_cfg, 20.0))
+        paths += plot_trajectory(fl, out / f"trajectory_{name}_failure20s",
+                                 f"{name} (learned), quad 0 fails at 20 s")
+    return paths
+
+
+def baseline_figures(out: Path) -> list[Path]:
+    from runway_rl.guidance import GUIDANCES, make_guidance
+
+    paths = []
+    for case, cfg in (("outdoor1q", preset("outdoor")), ("outdoor2q", preset("outdoor", n_agents=2))):
+        start = initial_positions(cfg, 1, SEED)
+        for g in ("zigzag", "planner"):
+            if g not in GUIDANCES:
+                continue
+            fail = failure_at(cfg, 8.0) if cfg.n_agents > 1 else None  # before they finish
+            fl = record_flight(cfg, make_guidance(g, cfg), start, fail)
+            extra = ", quad 0 fails at 8 s" if fail is not None else ""
+            paths += plot_trajectory(fl, out / f"trajectory_baseline_{g}_{case}",
+                                     f"{case}: {g}{extra}")
+    return paths
+
+
+def build_all(results: Path, out: Path, baselines: bool = True) -> list[Path]:
+    found = find_results(results)
+    paths = []
+    if found:
+        curves = {name: [r / "learning_curve.csv" for r in runs
+                         if (r / "learning_curve.csv").exists()] for name, runs in found.items()}
+        paths += plot_learning_curves(curves, out / "learning_curves")
+        for name, runs in found.items():
+            paths += trajectory_figures(name, runs[0], out)
+    if baselines:
+        paths += baseline_figures(out)
+    return paths
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--results", type=Path, default=Path("results"))
+    ap.add_argument("--out", type=Path, default=Path("figures"))
+    ap.add_argument("--no-baselines", action="store_true")
+    args = ap.parse_args(argv)
+    torch.set_num_threads(1)
+    for p in build_all(args.results, args.out, baselines=not args.no_baselines):
+        print(p)
+
+
+if __name__ == "__main__":
+    main()

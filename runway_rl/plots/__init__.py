@@ -1,0 +1,1 @@
+"""Figures: learning curves, trajectory plots, baseline comparison, animation."""
