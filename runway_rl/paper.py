@@ -1,0 +1,18 @@
+"""The paper's reported numbers (Hovell, Ulrich et al. 2022, Table 1), keyed by our
+experiment names. Times in s (simulation / flight experiment), success in %."""
+
+TABLE1 = {
+    # name: (case, sim time s, experiment time s, experiment success %)
+    "indoor1q": ("indoor 1Q", 14.0, 21.2, 90),
+    "indoor2q": ("indoor 2QN", 11.0, 15.7, 100),
+    "outdoor1q": ("outdoor 1Q", 63.6, 76.6, 100),
+    "zigzag_outdoor1q": ("outdoor zigzag 1Q", None, 88.8, 100),
+    "outdoor2qn": ("outdoor 2QN (no failure)", 38.5, 56.5, 100),
+    "outdoor2q": ("outdoor 2Q (failure-tolerant)", 44.7, 70.0, 100),
+    "outdoor2qf": ("outdoor 2QF (failure happens)", float("inf"), float("inf"), 0),
+    "grid4x": ("2Q 4x grid", 157.0, 248.0, 100),
+    "grid9x": ("2Q 9x grid", 281.0, 528.0, 100),
+    "shape_c": ("2Q C-shape", 27.6, 51.9, 100),
+    "shape_l": ("2Q L-shape", 25.6, 42.0, 100),
+    "outdoor2qep": ("2QEP", 38.8, 47.7, 100),
+}
