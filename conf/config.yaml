@@ -14,6 +14,7 @@ name: indoor1q
 seed: 0
 device: auto
 resume: null
+export: null        # e.g. export=results/indoor1q: copy policy, config, eval.json, curve there
 
 trainer:
   max_updates: 100000

@@ -214,6 +214,9 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False,
     logger.log({f"final/{k}": v for k, v in result["results"]["dynamics"].items()
                 if isinstance(v, (int, float))}, counters["updates"])
     logger.close()
+    if cfg.get("export"):
+        artifacts.export(run_dir, Path(cfg.export))
+        log.info("artefacts exported to %s", cfg.export)
     return result
 
 

@@ -108,6 +108,7 @@ class TrainConfig:
     seed: int = 0
     device: str = "auto"  # auto | cpu | cuda | cuda:N
     resume: Optional[str] = None
+    export: Optional[str] = None  # copy the small artefacts here at the end (e.g. results/indoor1q)
 
 
 def register_configs() -> None:

@@ -1,0 +1,76 @@
+"""Figures, table and animation build from a tiny fixture run directory (no retraining)."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+import runway_rl.training.schema  # noqa: F401
+from runway_rl.plots.smoothing import ema
+from runway_rl.training.resume import prepare_run
+
+CONF = str(Path(__file__).resolve().parents[1] / "conf")
+TINY = [
+    "collector.workers=1", "collector.envs_per_worker=8", "collector.frames_per_batch=64",
+    "replay.warmup=64", "replay.capacity=5000", "algo.batch_size=32", "algo.hidden=[32,32]",
+    "algo.n_atoms=11", "trainer.max_updates=20", "trainer.checkpoint_every=20",
+    "trainer.updates_per_frame=0.25", "eval.every_updates=5", "eval.n_worlds=4",
+    "eval.final_n_worlds=4", "logger.wandb.enabled=false", "trainer.progress=false",
+    "env.max_steps=30", "+experiment=outdoor2q",
+]
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    from runway_rl.train import train
+
+    root = tmp_path_factory.mktemp("fixture")
+    with initialize_config_dir(config_dir=CONF, version_base=None):
+        cfg = compose(config_name="config", overrides=[*TINY, f"export={root / 'results' / 'outdoor2q'}"])
+    cfg, run, _ = prepare_run(cfg, run_dir=root / "run")
+    train(cfg, run)
+    return root / "results"
+
+
+def test_export_holds_the_small_artefacts(results):
+    d = results / "outdoor2q"
+    for name in ("policy.pt", "config.yaml", "eval.json", "learning_curve.csv"):
+        assert (d / name).stat().st_size > 0, name
+    assert sum(f.stat().st_size for f in d.iterdir()) < 5 * 2**20
+    with open(d / "learning_curve.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [int(float(r["updates"])) for r in rows] == [0, 5, 10, 15, 20]
+
+
+def test_figures_and_table(results, tmp_path):
+    from runway_rl.figures import build_all
+    from runway_rl.table import collect, write_table
+
+    paths = build_all(results, tmp_path, baselines=False)
+    names = {p.name for p in paths}
+    assert {"learning_curves.png", "learning_curves.pdf", "trajectory_outdoor2q.png",
+            "trajectory_outdoor2q_failure20s.png"} <= names
+    assert all(p.stat().st_size > 1000 for p in paths)
+    rows = collect(results)
+    modes = [r[1] for r in rows]
+    assert modes == ["kinematics", "dynamics", "dynamics, quad 0 fails at 20 s"]
+    assert all(r[0] == "outdoor 2Q (failure-tolerant)" and r[7] == "44.7" for r in rows)
+    md, cv = write_table(rows, tmp_path)
+    assert md.read_text().count("\n") == 2 + len(rows)
+
+
+def test_animation_gif(results, tmp_path):
+    from runway_rl.animate import main
+
+    out = tmp_path / "f.gif"
+    main(["--run", str(results / "outdoor2q"), "--fail-at", "1", "--out", str(out)])
+    assert out.read_bytes()[:3] == b"GIF"
+
+
+def test_ema_matches_the_paper_smoothing():
+    assert list(ema([0.0, 10.0, 10.0], 0.9)) == pytest.approx([0.0, 1.0, 1.9])
+    assert list(ema([float("nan"), 2.0, float("nan")], 0.5)) == pytest.approx(
+        [float("nan"), 2.0, 2.0], nan_ok=True)
