@@ -1,0 +1,108 @@
+"""Evaluate a trained policy or a baseline on the seeded evaluation worlds.
+
+    python -m runway_rl.evaluate +experiment=outdoor1q guidance=zigzag
+    python -m runway_rl.evaluate +experiment=outdoor2q guidance=planner failure=[0,20.0]
+    python -m runway_rl.evaluate run=results/outdoor1q
+
+Runs ``evaluation.evaluate`` once per mode in ``modes`` (kinematics, dynamics) on
+``n_worlds`` worlds seeded by ``eval.seed`` — the worlds of the training's final
+evaluation — and writes ``eval.json`` (every statistic, per mode, under "results") and
+``eval.md`` (a Table-1-style table). For a run directory the results are merged into the
+run's own ``eval.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig, OmegaConf
+
+from runway_rl.envs import RunwayConfig
+from runway_rl.evaluation.cli_config import GUIDANCE_CHOICES
+from runway_rl.evaluation.harness import evaluate
+from runway_rl.evaluation.initial_conditions import parse_failure
+from runway_rl.evaluation.report import markdown_table, paper_time, table_row, write_json
+from runway_rl.paper import TABLE1
+
+log = logging.getLogger("runway_rl.evaluate")
+
+
+def load_guidance(cfg: DictConfig):
+    """(guidance module, env config) for ``cfg.guidance``."""
+    name = cfg.guidance
+    if name not in GUIDANCE_CHOICES:
+        raise ValueError(f"guidance must be one of {list(GUIDANCE_CHOICES)}, got {name!r}")
+    if name == "learned":
+        src = cfg.checkpoint or cfg.run
+        if src is None:
+            raise ValueError("guidance=learned needs run=<run directory> or "
+                             "checkpoint=<policy file or checkpoint>")
+        from runway_rl.training.artifacts import load_policy
+
+        return load_policy(src)
+    from runway_rl.guidance import make_guidance
+    from runway_rl.training.validate import env_config
+
+    env_cfg = env_config(cfg)
+    return make_guidance(name, env_cfg), env_cfg
+
+
+def mode_key(mode: str, failure) -> str:
+    """Results key: "dynamics", "kinematics_failure_20s", "dynamics_failure_random"."""
+    if failure is None:
+        return mode
+    if failure == "random":
+        return f"{mode}_failure_random"
+    return f"{mode}_failure_{failure[1]:g}s" + (f"_quad{failure[0]}" if failure[0] else "")
+
+
+def run(cfg: DictConfig, out_dir: Path | None = None) -> dict:
+    """Evaluate as configured; returns the JSON document written."""
+    guidance, env_cfg = load_guidance(cfg)
+    if not isinstance(env_cfg, RunwayConfig):
+        raise ValueError(f"expected a RunwayConfig, got {type(env_cfg).__name__}")
+    raw = cfg.failure
+    failure = parse_failure(OmegaConf.to_container(raw) if OmegaConf.is_config(raw) else raw,
+                            env_cfg)
+    modes = list(cfg.modes)
+    if not modes:
+        raise ValueError("modes must list at least one of kinematics, dynamics")
+    from runway_rl.training.devices import resolve_device
+
+    device = resolve_device(cfg.device)
+    results = {}
+    for mode in modes:
+        stats = evaluate(env_cfg, guidance, n_worlds=cfg.n_worlds, seed=cfg.eval.seed,
+                         dynamics=mode, failure=failure, device=device)
+        results[mode_key(mode, failure)] = stats
+        log.info("%s %s: %s", cfg.guidance, mode, json.dumps(stats))
+    out = Path(cfg.out) if cfg.out else (Path(cfg.run) if cfg.run and Path(cfg.run).is_dir()
+                                         else out_dir or Path("."))
+    doc_path = out / "eval.json"
+    doc = json.loads(doc_path.read_text()) if cfg.guidance == "learned" and doc_path.is_file() \
+        else {}
+    doc.setdefault("results", {}).update(results)
+    doc.update(name=cfg.name, guidance=cfg.guidance, n_worlds=cfg.n_worlds, seed=cfg.eval.seed,
+               env=env_cfg.to_dict())
+    write_json(doc_path, doc)
+    zig = f"zigzag_{cfg.name}"
+    case = zig if cfg.guidance == "zigzag" and zig in TABLE1 else cfg.name
+    rows = [table_row(cfg.name, cfg.guidance, s, paper_time(case)) for s in results.values()]
+    (out / "eval.md").write_text(markdown_table(rows))
+    print(markdown_table(rows), end="")
+    print(f"wrote {doc_path} and {out / 'eval.md'}")
+    return doc
+
+
+@hydra.main(config_path="../conf", config_name="evaluate", version_base=None)
+def main(cfg: DictConfig) -> None:
+    from hydra.core.hydra_config import HydraConfig
+
+    run(cfg, Path(HydraConfig.get().runtime.output_dir))
+
+
+if __name__ == "__main__":
+    main()

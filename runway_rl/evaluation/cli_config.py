@@ -1,0 +1,32 @@
+"""Typed schema of ``conf/evaluate.yaml``: the training schema plus the evaluation keys.
+
+Registered in Hydra's ConfigStore as ``base_evaluate``; the training schema's sections
+(env, eval, ...) are reused so that ``+experiment=NAME`` overlays work unchanged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, List, Optional
+
+from hydra.core.config_store import ConfigStore
+
+from runway_rl.training.schema import TrainConfig
+
+GUIDANCE_CHOICES = ("learned", "zigzag", "planner", "greedy")
+
+
+@dataclass
+class EvaluateConfig(TrainConfig):
+    guidance: str = "learned"  # learned | zigzag | planner | greedy
+    run: Optional[str] = None  # run directory of a trained policy (guidance=learned)
+    checkpoint: Optional[str] = None  # or a policy file / checkpoint
+    failure: Optional[Any] = None  # null | random | [agent, time_s]
+    n_worlds: int = 256
+    modes: List[str] = field(default_factory=lambda: ["kinematics", "dynamics"])
+    out: Optional[str] = None  # output directory (default: the run, else Hydra's run dir)
+
+
+ConfigStore.instance().store(name="base_evaluate", node=EvaluateConfig)
+
+__all__ = ["GUIDANCE_CHOICES", "EvaluateConfig"]
