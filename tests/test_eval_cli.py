@@ -1,0 +1,66 @@
+"""The evaluate CLI: baselines and a saved policy, JSON + Markdown outputs, errors."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+from runway_rl.envs import RunwayInspectionEnv, preset
+from runway_rl.evaluate import run
+
+CONF = str(Path(__file__).resolve().parents[1] / "conf")
+
+
+def _cfg(*overrides):
+    with initialize_config_dir(config_dir=CONF, version_base=None):
+        return compose(config_name="evaluate", overrides=list(overrides))
+
+
+def test_cli_baseline_writes_json_and_markdown(tmp_path):
+    out = tmp_path / "ev"
+    proc = subprocess.run(
+        [sys.executable, "-m", "runway_rl.evaluate", "+experiment=outdoor2q", "guidance=planner",
+         "n_worlds=4", "failure=[0,20.0]", f"out={out}"],
+        capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    doc = json.loads((out / "eval.json").read_text())
+    assert doc["guidance"] == "planner" and doc["name"] == "outdoor2q"
+    assert set(doc["results"]) == {"kinematics_failure_20s", "dynamics_failure_20s"}
+    r = doc["results"]["dynamics_failure_20s"]
+    assert r["n_worlds"] == 4 and r["failure"] == [0, 20.0] and r["dynamics"] == "dynamics"
+    assert doc["env"]["n_agents"] == 2 and doc["env"]["length"] == 124.0
+    md = (out / "eval.md").read_text().splitlines()
+    assert md[0].startswith("| case | guidance | mode | failure | success %")
+    assert len(md) == 4 and "| outdoor2q | planner | kinematics | quad 0 at 20 s |" in md[2]
+    assert "44.7" in md[2]  # the paper's simulated time beside ours
+
+
+def test_learned_policy_from_a_run_dir(tmp_path):
+    from runway_rl.d4pg import make_actor
+    from runway_rl.training.artifacts import save_policy
+
+    cfg = preset("indoor", max_steps=30)
+    env = RunwayInspectionEnv(cfg, batch_size=1)
+    actor = make_actor(env.obs_dim, env.agent_action_spec, hidden=(16,), activation="relu")
+    save_policy(tmp_path / "policy.pt", actor, cfg, [16], "relu")
+    (tmp_path / "eval.json").write_text(json.dumps({"name": "x", "counters": {"updates": 7}}))
+    doc = run(_cfg(f"run={tmp_path}", "n_worlds=3", "modes=[dynamics]"))
+    kept = json.loads((tmp_path / "eval.json").read_text())
+    assert kept["counters"] == {"updates": 7}  # the run's own entries are kept
+    assert kept["results"]["dynamics"]["n_worlds"] == 3 == doc["results"]["dynamics"]["n_worlds"]
+    assert doc["env"]["max_steps"] == 30  # the policy's own task, not conf/env
+    assert (tmp_path / "eval.md").is_file()
+
+
+@pytest.mark.parametrize("overrides, msg", [
+    (["guidance=learned"], "run=<run directory>"),
+    (["guidance=spiral"], "guidance must be one of"),
+    (["guidance=greedy", "modes=[]"], "modes"),
+    (["guidance=greedy", "failure=[0,5.0]"], "n_agents >= 2"),
+])
+def test_cli_errors(overrides, msg, tmp_path):
+    with pytest.raises(ValueError, match=msg):
+        run(_cfg(*overrides, f"out={tmp_path}"))
