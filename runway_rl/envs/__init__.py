@@ -3,4 +3,4 @@
 from runway_rl.envs.config import PRESETS, RunwayConfig, preset
 from runway_rl.envs.runway_env import RunwayInspectionEnv
 
-__all__ = ["RunwayConfig", "RunwayInspectionEnv", "preset", "PRESETS"]
+__all__ = ["PRESETS", "RunwayConfig", "RunwayInspectionEnv", "preset"]

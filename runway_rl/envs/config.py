@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any
 
 SHAPES = ("rect", "C", "L")
 DYNAMICS = ("kinematics", "dynamics")
@@ -55,25 +56,33 @@ class RunwayConfig:
                     f"RunwayConfig.{name} {what} (got {getattr(self, name)!r})"
                 )
 
+        def number(v) -> bool:
+            return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+        def integer(v) -> bool:
+            return isinstance(v, int) and not isinstance(v, bool)
+
         for name in ("length", "width", "dt", "accel_max", "vel_max", "mass"):
             v = getattr(self, name)
-            need(isinstance(v, (int, float)) and math.isfinite(v) and v > 0, name,
-                 "must be a finite number > 0")
+            need(number(v) and math.isfinite(v) and v > 0, name, "must be a finite number > 0")
         for name in ("tiles_long", "tiles_wide", "n_agents", "max_steps"):
-            need(isinstance(getattr(self, name), int) and getattr(self, name) >= 1, name,
+            need(integer(getattr(self, name)) and getattr(self, name) >= 1, name,
                  "must be an integer >= 1")
-        need(isinstance(self.delay_steps, int) and self.delay_steps >= 0, "delay_steps",
+        need(integer(self.delay_steps) and self.delay_steps >= 0, "delay_steps",
              "must be an integer >= 0")
         need(self.dynamics in DYNAMICS, "dynamics", f"must be one of {DYNAMICS}")
+        need(number(self.park_offset) and math.isfinite(self.park_offset)
+             and self.park_offset > 0, "park_offset",
+             "must be a finite number > 0 (failed quads are parked outside the area)")
         for name in ("k_i", "proximity_c1", "offrunway_penalty", "failure_window",
-                     "park_offset", "init_extent"):
+                     "init_extent"):
             v = getattr(self, name)
-            need(isinstance(v, (int, float)) and math.isfinite(v) and v >= 0, name,
-                 "must be a finite number >= 0")
-        need(isinstance(self.proximity_c2, (int, float)) and self.proximity_c2 > 0,
-             "proximity_c2", "must be > 0")
-        need(isinstance(self.failure_prob, (int, float)) and 0.0 <= self.failure_prob <= 1.0,
-             "failure_prob", "must lie in [0, 1]")
+            need(number(v) and math.isfinite(v) and v >= 0, name, "must be a finite number >= 0")
+        need(number(self.proximity_c2) and self.proximity_c2 > 0, "proximity_c2", "must be > 0")
+        need(number(self.failure_prob) and 0.0 <= self.failure_prob <= 1.0, "failure_prob",
+             "must lie in [0, 1]")
+        for name in ("action_history", "zero_overspeed_command"):
+            need(isinstance(getattr(self, name), bool), name, "must be a bool")
         self.tile_mask()  # validates `shape`
 
     # ----------------------------------------------------------------- geometry
@@ -97,7 +106,7 @@ class RunwayConfig:
             raise ValueError(f"RunwayConfig.shape {err}") from None
         return mask
 
-    def replace(self, **changes: Any) -> "RunwayConfig":
+    def replace(self, **changes: Any) -> RunwayConfig:
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:
@@ -105,8 +114,8 @@ class RunwayConfig:
 
 
 def _outdoor(**kw: Any) -> RunwayConfig:
-    base = dict(length=124.0, width=12.5, tiles_long=8, tiles_wide=4, accel_max=2.5,
-                vel_max=5.0, max_steps=500, proximity_c2=4.3, park_offset=10.0)
+    base = {"length": 124.0, "width": 12.5, "tiles_long": 8, "tiles_wide": 4, "accel_max": 2.5,
+                "vel_max": 5.0, "max_steps": 500, "proximity_c2": 4.3, "park_offset": 10.0}
     base.update(kw)
     return RunwayConfig(**base)
 
@@ -130,4 +139,4 @@ def as_mask_list(mask: Sequence[Sequence[Any]]) -> list[list[bool]]:
     return [[bool(v) for v in row] for row in mask]
 
 
-__all__ = ["RunwayConfig", "preset", "PRESETS", "SHAPES", "DYNAMICS", "field"]
+__all__ = ["DYNAMICS", "PRESETS", "SHAPES", "RunwayConfig", "field", "preset"]

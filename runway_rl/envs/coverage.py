@@ -2,36 +2,60 @@
 
 A tile counts as inspected when the closed segment from a quad's position before a
 step to its position after it touches the closed tile rectangle (boundary included).
-The test is Liang–Barsky clipping, separable per axis: the parameter interval
-t ∈ [0, 1] during which the segment lies in a tile's x-range is computed for the
-tiles_long x-ranges, the same for the tiles_wide y-ranges, and the segment touches
-tile [j, k] iff the two intervals overlap. Cost O(B·Q·(S_L + S_W + S_L·S_W)), no loop.
+
+The test is the separating-axis theorem, which for a segment and an axis-aligned
+rectangle has three candidate axes: x, y (the two bounding boxes must overlap) and the
+segment's normal (the rectangle's corners must not all lie strictly on one side of the
+segment's line). Every quantity is separable per axis — computed for the S_L + 1 x-edges
+and the S_W + 1 y-edges — and only the last combination is [S_L, S_W, ...]: a handful of
+float ops, no division, no special case for a quad at rest (it reduces to "the point
+lies in the closed tile"). Hand-written: TorchRL has no geometry of this kind.
+
+Layout: the hot path works "axis first, world last" (positions [2, Q, B]) so that every
+broadcast runs along the contiguous world dimension; ``segment_hits`` wraps it for
+positions [..., 2].
 """
 
 from __future__ import annotations
 
 import torch
 
+# stands in for ±inf in the folded bounding-box test: far above any |Δ · (edge − p)|
+# (m², valid while coordinates stay below ~1e12 m) and far below float32 overflow
+_BIG = 1e30
 
-def _axis_interval(p0: torch.Tensor, d: torch.Tensor, edges: torch.Tensor):
-    """Entry/exit parameters of p0 + t·d in each slab [edges[i], edges[i+1]].
 
-    p0, d: [...] (one axis, m); edges: [S + 1] m. Returns (t_in, t_out), each [..., S],
-    clipped to [0, 1]; an empty intersection has t_in > t_out.
+def _outside_penalty(lo: torch.Tensor, hi: torch.Tensor, edges: torch.Tensor) -> torch.Tensor:
+    """0 where the closed range [lo, hi] [*N] meets slab [edges[i], edges[i+1]], else −BIG.
+
+    Float ops only (comparisons to bool and torch.where are slow on CPU). Returns [S, *N].
     """
-    lo, hi = edges[:-1], edges[1:]
-    p0 = p0.unsqueeze(-1)
-    d = d.unsqueeze(-1)
-    moving = d != 0
-    safe_d = torch.where(moving, d, torch.ones_like(d))
-    ta = (lo - p0) / safe_d
-    tb = (hi - p0) / safe_d
-    t_in = torch.minimum(ta, tb).clamp_min(0.0)
-    t_out = torch.maximum(ta, tb).clamp_max(1.0)
-    inside = (p0 >= lo) & (p0 <= hi)
-    t_in = torch.where(moving, t_in, torch.where(inside, 0.0, 2.0))
-    t_out = torch.where(moving, t_out, torch.where(inside, 1.0, -1.0))
-    return t_in, t_out
+    gap = torch.minimum(edges[1:] - lo, hi - edges[:-1])  # >= 0 iff they overlap
+    return gap.sign_().clamp_(max=0).mul_(_BIG)  # sign(−0.0) = −0.0 counts as overlap
+
+
+def touch_scores(p0: torch.Tensor, p1: torch.Tensor, edges_x: torch.Tensor,
+                 edges_y: torch.Tensor) -> torch.Tensor:
+    """Touch score of each segment p0 → p1 against each tile: >= 0 iff they touch.
+
+    p0, p1: [2, *N] m (x row, y row; N e.g. (Q, B)). edges_x [S_L + 1], edges_y [S_W + 1] m.
+    Returns float [S_L, S_W, *N] (m², only its sign matters).
+    """
+    x0, y0, x1, y1 = p0[0], p0[1], p1[0], p1[1]
+    col = (-1,) + (1,) * x0.dim()
+    ex, ey = edges_x.view(col), edges_y.view(col)
+    # corner c = (ex_a, ey_b) lies on the side s = dx·(ey_b − y0) − dy·(ex_a − x0)
+    # of the segment's line: s = ay_b − bx_a with per-axis terms
+    bx = (ex - x0) * (y1 - y0)  # [S_L + 1, *N]
+    ay = (ey - y0) * (x1 - x0)  # [S_W + 1, *N]
+    bx_lo, bx_hi = torch.minimum(bx[:-1], bx[1:]), torch.maximum(bx[:-1], bx[1:])
+    ay_lo, ay_hi = torch.minimum(ay[:-1], ay[1:]), torch.maximum(ay[:-1], ay[1:])
+    # the closed bounding boxes must overlap: fold a miss in as bx_hi − BIG (ay_lo + BIG)
+    bx_hi += _outside_penalty(torch.minimum(x0, x1), torch.maximum(x0, x1), ex)
+    ay_lo -= _outside_penalty(torch.minimum(y0, y1), torch.maximum(y0, y1), ey)
+    # not all corners strictly on one side: min_c s <= 0 <= max_c s
+    score = bx_hi.unsqueeze(1) - ay_lo.unsqueeze(0)  # −(min_c s)
+    return torch.minimum(score, ay_hi.unsqueeze(0) - bx_lo.unsqueeze(1), out=score)
 
 
 def segment_hits(p0: torch.Tensor, p1: torch.Tensor, edges_x: torch.Tensor,
@@ -41,30 +65,23 @@ def segment_hits(p0: torch.Tensor, p1: torch.Tensor, edges_x: torch.Tensor,
     p0, p1: [..., 2] m. edges_x [S_L + 1], edges_y [S_W + 1] m.
     Returns bool [..., S_L, S_W].
     """
-    d = p1 - p0
-    xin, xout = _axis_interval(p0[..., 0], d[..., 0], edges_x)
-    yin, yout = _axis_interval(p0[..., 1], d[..., 1], edges_y)
-    t_in = torch.maximum(xin.unsqueeze(-1), yin.unsqueeze(-2))
-    t_out = torch.minimum(xout.unsqueeze(-1), yout.unsqueeze(-2))
-    return t_in <= t_out
-
-
-def tile_index(pos: torch.Tensor, edges_x: torch.Tensor, edges_y: torch.Tensor):
-    """Tile indices (j, k) containing pos [..., 2] m, and whether pos is over the grid."""
-    lx = edges_x[1] - edges_x[0]
-    ly = edges_y[1] - edges_y[0]
-    j = torch.floor((pos[..., 0] - edges_x[0]) / lx).long()
-    k = torch.floor((pos[..., 1] - edges_y[0]) / ly).long()
-    nl, nw = edges_x.numel() - 1, edges_y.numel() - 1
-    # a point on the far edge belongs to the last tile
-    j = torch.where(pos[..., 0] == edges_x[-1], nl - 1, j)
-    k = torch.where(pos[..., 1] == edges_y[-1], nw - 1, k)
-    on_grid = (j >= 0) & (j < nl) & (k >= 0) & (k < nw)
-    return j.clamp(0, nl - 1), k.clamp(0, nw - 1), on_grid
+    score = touch_scores(p0.movedim(-1, 0), p1.movedim(-1, 0), edges_x, edges_y)
+    return (score >= 0).movedim((0, 1), (-2, -1)).contiguous()
 
 
 def over_area(pos: torch.Tensor, edges_x: torch.Tensor, edges_y: torch.Tensor,
               mask: torch.Tensor) -> torch.Tensor:
-    """Whether pos [..., 2] m lies over an existing tile of mask [S_L, S_W]. Bool [...]."""
-    j, k, on_grid = tile_index(pos, edges_x, edges_y)
-    return on_grid & mask[j, k]
+    """Whether pos [..., 2] m lies in the closed union of the tiles of mask [S_L, S_W].
+
+    A point on an edge between an existing and a missing tile is over the area, as is a
+    point on the outer boundary. Returns bool [...].
+    """
+    x, y = pos[..., 0].unsqueeze(0), pos[..., 1].unsqueeze(0)
+    ex = edges_x.view((-1,) + (1,) * (x.dim() - 1))
+    ey = edges_y.view((-1,) + (1,) * (y.dim() - 1))
+    in_col = ((x >= ex[:-1]) & (x <= ex[1:])).to(pos.dtype)  # [S_L, ...]
+    in_row = ((y >= ey[:-1]) & (y <= ey[1:])).to(pos.dtype)  # [S_W, ...]
+    # number of existing tiles containing the point: in_colᵀ · mask · in_row
+    n_w = in_row.shape[0]
+    per_row = mask.to(pos.dtype).t() @ in_col.reshape(in_col.shape[0], -1)  # [S_W, prod(...)]
+    return (per_row.view(n_w, *x.shape[1:]) * in_row).sum(0) > 0

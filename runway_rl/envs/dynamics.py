@@ -23,15 +23,17 @@ def kinematics_step(pos: torch.Tensor, vel: torch.Tensor, acc: torch.Tensor,
 
     pos [..., 2] m, vel [..., 2] m/s (|v| <= v_max per axis), acc [..., 2] m/s².
     Returns (new position m, new velocity m/s).
+
+    A component that saturates at time t_s of the step cruises at ±v_max for the rest
+    of it, so it falls behind the free parabola by a·(dt − t_s)²/2 = e²/(2a), with
+    e = v_free − v_new the clipped-off velocity (e = 0 when nothing saturates).
     """
-    v_free = vel + acc * dt
+    v_free = torch.add(vel, acc, alpha=dt)
     v_new = v_free.clamp(-vel_max, vel_max)
-    # time at which the saturated component reaches the bound (dt where unsaturated)
-    safe_acc = torch.where(acc == 0, torch.ones_like(acc), acc)
-    t_sat = torch.where(v_free == v_new, torch.full_like(acc, dt),
-                        ((v_new - vel) / safe_acc).clamp(0.0, dt))
-    pos_new = pos + vel * t_sat + 0.5 * acc * t_sat * t_sat + v_new * (dt - t_sat)
-    return pos_new, v_new
+    excess = v_free - v_new
+    lag = (excess * excess).div_(acc).nan_to_num_(0.0)  # e²/a; a = 0 ⇒ e = 0: 0/0 -> 0
+    pos_new = torch.add(pos, vel, alpha=dt).add_(acc, alpha=0.5 * dt * dt)
+    return pos_new.sub_(lag, alpha=0.5), v_new
 
 
 def dynamics_step(pos: torch.Tensor, vel: torch.Tensor, force: torch.Tensor,
@@ -44,9 +46,9 @@ def dynamics_step(pos: torch.Tensor, vel: torch.Tensor, force: torch.Tensor,
     a_cmd [..., 2] m/s² (already delayed), a_meas [..., 2] m/s² (Δv/dt of the last step).
     Returns (position m, velocity m/s, force N, measured acceleration m/s² of this step).
     """
-    if zero_overspeed:
-        over = (vel.abs() > vel_max) & (torch.sign(a_cmd) == torch.sign(vel))
-        a_cmd = torch.where(over, torch.zeros_like(a_cmd), a_cmd)
+    if zero_overspeed:  # |v| > v_max and the command has the sign of v
+        over = (vel.abs() > vel_max) & (a_cmd * vel > 0)
+        a_cmd = a_cmd * (~over).to(a_cmd.dtype)
     force = force + k_i * (a_cmd - a_meas)
     acc = force / mass
     pos_new = pos + vel * dt + 0.5 * acc * dt * dt

@@ -25,18 +25,20 @@ def observation_size(n_agents: int, delay_steps: int, action_history: bool, n_ce
 
 
 def build_observation(pos: torch.Tensor, vel: torch.Tensor, history: torch.Tensor | None,
-                      tiles_done: torch.Tensor, others: torch.Tensor, p_scale: torch.Tensor,
-                      v_max: float, a_max: float) -> torch.Tensor:
-    """pos, vel [B, Q, 2] (m, m/s); history [B, Q, D, 2] m/s² or None; tiles_done
-    [B, S_L, S_W] bool (True also for tiles outside the area); others [Q, Q−1];
-    p_scale [2] m. Returns [B, Q, O] float."""
+                      tiles: torch.Tensor, p_scale: torch.Tensor, v_max: float,
+                      a_max: float) -> torch.Tensor:
+    """pos, vel [B, Q, 2] (m, m/s); history [B, Q, D, 2] m/s² or None; tiles [B, S_L·S_W]
+    float (−1 to inspect, +1 done); p_scale [2] m. Returns [B, Q, O] float.
+
+    The own + others block of quad i is the window i … i+Q−1 of the doubled list of the
+    world's [pos, vel] (cyclic order, as ``cyclic_others``). One concatenation, no strided
+    writes (both are slow on CPU for tiny inner dimensions).
+    """
     b, q, _ = pos.shape
-    kin = torch.cat([pos / p_scale, vel / v_max], dim=-1)  # [B, Q, 4]
-    parts = [kin]
-    if q > 1:
-        parts.append(kin[:, others].reshape(b, q, 4 * (q - 1)))
+    scale = torch.cat([1.0 / p_scale, p_scale.new_full((2,), 1.0 / v_max)])
+    kin = torch.cat([pos, vel], dim=-1).mul_(scale)  # [B, Q, 4]
+    parts = [torch.cat([kin, kin], dim=1).view(b, 8 * q).unfold(1, 4 * q, 4)[:, :q]]
     if history is not None and history.shape[2] > 0:
-        parts.append((history / a_max).reshape(b, q, -1))
-    tiles = (tiles_done.reshape(b, 1, -1).to(pos.dtype) * 2 - 1).expand(b, q, -1)
-    parts.append(tiles)
+        parts.append((history * (1.0 / a_max)).view(b, q, -1))
+    parts.append(tiles.unsqueeze(1).expand(b, q, tiles.shape[-1]))
     return torch.cat(parts, dim=-1)

@@ -18,10 +18,21 @@ controller force, tile state, failures) and is written out every step:
 
 ``reset`` honours ``("agents", "position")`` [B, Q, 2] and ``"failure_step"`` [B, Q] in
 its input to script initial conditions (for the worlds being reset); collectors'
-automatic partial resets pass only ``"_reset"`` and get random starts.
+automatic partial resets pass only ``"_reset"`` and get random starts. For a partial
+reset by hand, follow TorchRL's contract: pass the current data of all worlds (e.g. the
+last ``"next"`` tensordict) plus ``"_reset"``, with the scripted values written into the
+reset worlds' rows (TorchRL copies the input's rows of the other worlds into the output),
+or call ``reset(td, select_reset_only=True)`` for random starts.
+
+Speed (hand-written, TorchRL has no batched geometry): the hot path avoids
+``torch.where`` / ``masked_fill`` (slow CPU kernels) in favour of float arithmetic, and
+keeps the tile state tile-major [S_L, S_W, B] with positions mirrored as [2, Q, B], so
+that the [S_L, S_W, Q, B] touch test broadcasts along the contiguous world dimension.
 """
 
 from __future__ import annotations
+
+import math
 
 import torch
 from tensordict import TensorDict, TensorDictBase
@@ -29,11 +40,12 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from runway_rl.envs.config import RunwayConfig
-from runway_rl.envs.coverage import over_area, segment_hits
+from runway_rl.envs.coverage import over_area, touch_scores
 from runway_rl.envs.dynamics import dynamics_step, kinematics_step
 from runway_rl.envs.geometry import tile_edges
 from runway_rl.envs.observation import build_observation, cyclic_others, observation_size
-from runway_rl.envs.reward import agent_reward
+from runway_rl.envs.reward import agent_reward_t
+from runway_rl.envs.state import WorldState, transposed
 
 
 class RunwayInspectionEnv(EnvBase):
@@ -58,6 +70,7 @@ class RunwayInspectionEnv(EnvBase):
         self.mask = torch.tensor(cfg.tile_mask(), dtype=torch.bool, device=dev)
         self.n_tiles = int(self.mask.sum())
         self.others = cyclic_others(q, device=dev)
+        self._undone_init = (~self.mask).to(dtype).unsqueeze(-1)  # [S_L, S_W, 1], 1 = done
         half = torch.tensor([cfg.length / 2, cfg.width / 2], dtype=dtype, device=dev)
         self.init_half_extent = 2 * cfg.init_extent * half  # ±init_extent·(L, W)
         self.park = -(half + cfg.park_offset)  # m, where failed quads are parked
@@ -65,15 +78,17 @@ class RunwayInspectionEnv(EnvBase):
         self.p_scale = torch.maximum(self.init_half_extent, self.park.abs())
         self.obs_dim = observation_size(q, cfg.delay_steps, cfg.action_history,
                                         cfg.tiles_long * cfg.tiles_wide)
+        self._bq = torch.Size([b, q])
+        self._n_cells = cfg.tiles_long * cfg.tiles_wide
         self._make_specs(b, q)
-        self._alloc_state(b, q)
+        self._s = WorldState.initial(b, q, cfg.delay_steps, self._undone_init, dtype, dev)
         self._rng = torch.Generator(device=dev)
         self._set_seed(seed)
 
     # ------------------------------------------------------------------ specs
     def _make_specs(self, b: int, q: int) -> None:
         c, dev, dt = self.cfg, self.device, self._dtype
-        bool_spec = lambda *s: Categorical(2, shape=torch.Size(s), dtype=torch.bool, device=dev)  # noqa: E731
+        bool_spec = lambda *s: Categorical(2, shape=torch.Size(s), dtype=torch.bool, device=dev)
         self.observation_spec = Composite(
             agents=Composite(
                 observation=Unbounded((b, q, self.obs_dim), dtype=dt, device=dev),
@@ -103,17 +118,16 @@ class RunwayInspectionEnv(EnvBase):
         a = self.cfg.accel_max
         return Bounded(-a, a, (2,), dtype=self._dtype, device=self.device)
 
-    def _alloc_state(self, b: int, q: int) -> None:
-        z = lambda *s: torch.zeros(s, dtype=self._dtype, device=self.device)  # noqa: E731
-        d = self.cfg.delay_steps
-        self.pos, self.vel = z(b, q, 2), z(b, q, 2)
-        self.history = z(b, q, d, 2)  # last D commands, oldest first, m/s²
-        self.force, self.acc_meas = z(b, q, 2), z(b, q, 2)
-        self.inspected = torch.zeros(b, self.cfg.tiles_long, self.cfg.tiles_wide,
-                                     dtype=torch.bool, device=self.device)
-        self.alive = torch.ones(b, q, dtype=torch.bool, device=self.device)
-        self.fail_step = torch.full((b, q), -1, dtype=torch.int64, device=self.device)
-        self.steps = torch.zeros(b, dtype=torch.int64, device=self.device)
+    # read-only views of the world state (see ``state.py`` for layouts and units)
+    pos = property(lambda self: self._s.pos, doc="[B, Q, 2] m")
+    vel = property(lambda self: self._s.vel, doc="[B, Q, 2] m/s")
+    history = property(lambda self: self._s.history, doc="[B, Q, D, 2] m/s², oldest first")
+    force = property(lambda self: self._s.force, doc="[B, Q, 2] N (dynamics mode)")
+    acc_meas = property(lambda self: self._s.acc_meas, doc="[B, Q, 2] m/s² (dynamics mode)")
+    inspected = property(lambda self: self._s.inspected, doc="[B, S_L, S_W] bool")
+    alive = property(lambda self: self._s.alive, doc="[B, Q] bool")
+    fail_step = property(lambda self: self._s.fail_step, doc="[B, Q] int64, -1 = never")
+    steps = property(lambda self: self._s.steps, doc="[B] int64")
 
     def _set_seed(self, seed: int | None):
         if seed is None:
@@ -127,7 +141,7 @@ class RunwayInspectionEnv(EnvBase):
         fails at a step uniform in [0, failure_window / dt)."""
         c, q = self.cfg, self.n_agents
         out = torch.full((n, q), -1, dtype=torch.int64, device=self.device)
-        window = max(1, int(round(c.failure_window / c.dt)))
+        window = max(1, round(c.failure_window / c.dt))
         if q < 2 or c.failure_prob <= 0:
             return out
         u = torch.rand(n, generator=self._rng, device=self.device)
@@ -139,33 +153,22 @@ class RunwayInspectionEnv(EnvBase):
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         b, q = self.n_worlds, self.n_agents
-        if tensordict is not None and "_reset" in tensordict.keys():
+        if tensordict is not None and "_reset" in tensordict:
             mask = tensordict.get("_reset").reshape(b).to(self.device)
         else:
             mask = torch.ones(b, dtype=torch.bool, device=self.device)
-        given = tensordict if tensordict is not None else None
         pos = (torch.rand(b, q, 2, generator=self._rng, device=self.device, dtype=self._dtype)
                * 2 - 1) * self.init_half_extent
         fail = self._sample_failures(b)
-        if given is not None:
-            p = given.get(("agents", "position"), None)
+        if tensordict is not None:
+            p = tensordict.get(("agents", "position"), None)
             if p is not None:
                 pos = self._check_given(p, (b, q, 2), ("agents", "position")).to(self._dtype)
-            f = given.get("failure_step", None)
+            f = tensordict.get("failure_step", None)
             if f is not None:
                 fail = self._check_given(f, (b, q), "failure_step").to(torch.int64)
-        m2, m3 = mask.view(b, 1), mask.view(b, 1, 1)
-        self.pos = torch.where(m3, pos, self.pos)
-        self.vel = torch.where(m3, 0.0, self.vel)
-        self.force = torch.where(m3, 0.0, self.force)
-        self.acc_meas = torch.where(m3, 0.0, self.acc_meas)
-        self.history = torch.where(mask.view(b, 1, 1, 1), 0.0, self.history)
-        self.inspected = torch.where(m3, ~self.mask, self.inspected)
-        self.alive = torch.where(m2, True, self.alive)
-        self.fail_step = torch.where(m2, fail, self.fail_step)
-        self.steps = torch.where(mask, 0, self.steps)
-        done = self._all_inspected().unsqueeze(-1)
-        return self._output(done, torch.zeros_like(done), reward=None)
+        self._s.reset_worlds(mask, pos, fail, self._undone_init)
+        return self._output(reward=None)
 
     def _check_given(self, value: torch.Tensor, shape: tuple, key) -> torch.Tensor:
         value = torch.as_tensor(value, device=self.device)
@@ -178,67 +181,80 @@ class RunwayInspectionEnv(EnvBase):
 
     # ------------------------------------------------------------------- step
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        c, b, q = self.cfg, self.n_worlds, self.n_agents
+        c, s, b, q = self.cfg, self._s, self.n_worlds, self.n_agents
         action = tensordict.get(("agents", "action"))
         if tuple(action.shape) != (b, q, 2):
             raise ValueError(f"('agents', 'action') must have shape [B={b}, Q={q}, 2], "
                              f"got {list(action.shape)}")
-        if not torch.isfinite(action).all():
+        # one cheap reduction; the element-wise test only when the sum is not finite
+        if not math.isfinite(action.sum().item()) and not torch.isfinite(action).all():
             raise ValueError("('agents', 'action') contains NaN or inf")
         cmd = action.to(self._dtype).clamp(-c.accel_max, c.accel_max)
         # delay line: apply the command of D steps ago, remember the new one
         if c.delay_steps > 0:
-            applied = self.history[:, :, 0]
-            self.history = torch.cat([self.history[:, :, 1:], cmd.unsqueeze(2)], dim=2)
+            applied = s.history[:, :, 0]
+            s.history = torch.cat([s.history[:, :, 1:], cmd.unsqueeze(2)], dim=2)
         else:
             applied = cmd
         # failures scheduled for this step happen before the motion
-        failing = self.alive & (self.fail_step == self.steps.unsqueeze(-1))
-        self.alive = self.alive & ~failing
-        alive3 = self.alive.unsqueeze(-1)
+        all_alive = True
+        if s.failures:
+            s.alive = s.alive & (s.fail_step != s.steps.unsqueeze(-1))
+            all_alive = bool(s.alive.all())
 
-        prev = self.pos
         if c.dynamics == "kinematics":
-            pos, vel = kinematics_step(prev, self.vel, applied, c.dt, c.vel_max)
+            pos, vel = kinematics_step(s.pos, s.vel, applied, c.dt, c.vel_max)
         else:
-            pos, vel, self.force, self.acc_meas = dynamics_step(
-                prev, self.vel, self.force, applied, self.acc_meas, dt=c.dt,
-                vel_max=c.vel_max, mass=c.mass, k_i=c.k_i,
-                zero_overspeed=c.zero_overspeed_command)
-        self.pos = torch.where(alive3, pos, self.park)
-        self.vel = torch.where(alive3, vel, 0.0)
-        self.force = torch.where(alive3, self.force, 0.0)
-        self.acc_meas = torch.where(alive3, self.acc_meas, 0.0)
+            pos, vel, s.force, s.acc_meas = dynamics_step(
+                s.pos, s.vel, s.force, applied, s.acc_meas, dt=c.dt, vel_max=c.vel_max,
+                mass=c.mass, k_i=c.k_i, zero_overspeed=c.zero_overspeed_command)
+        start_t, pos_t = s.pos_t, transposed(pos)
+        if not all_alive:  # failed quads: parked at rest, their segment shrunk to the park
+            dead = (~s.alive).to(self._dtype).unsqueeze(-1)  # [B, Q, 1]
+            pos, vel = torch.lerp(pos, self.park, dead), vel * (1 - dead)
+            s.force, s.acc_meas = s.force * (1 - dead), s.acc_meas * (1 - dead)
+            pos_t = transposed(pos)
+            start_t = torch.lerp(start_t, pos_t, transposed(dead.expand(b, q, 2)))
+        s.pos, s.vel, s.pos_t = pos, vel, pos_t
 
-        hits = segment_hits(prev, self.pos, self.edges_x, self.edges_y)  # [B, Q, S_L, S_W]
-        hits = (hits & self.alive.view(b, q, 1, 1)).any(dim=1) & self.mask
-        new = hits & ~self.inspected
-        self.inspected = self.inspected | hits
-        self.steps = self.steps + 1
+        # coverage: touched by some working quad's segment; masked-out tiles are already 1
+        score = touch_scores(start_t, pos_t, self.edges_x, self.edges_y)
+        best = score.amax(dim=2) if q > 1 else score[:, :, 0]  # [S_L, S_W, B]
+        s.tiles = torch.maximum(s.tiles, best.sign_().add_(1).clamp_(max=1))  # 1 if >= 0
+        tiles_sum = s.tiles.sum(dim=(0, 1))
+        new, s.tiles_sum = tiles_sum - s.tiles_sum, tiles_sum  # [B] newly inspected
+        s.steps = s.steps + 1
 
-        off = ~over_area(self.pos, self.edges_x, self.edges_y, self.mask)
-        reward = agent_reward(new.sum(dim=(-1, -2)).to(self._dtype), self.pos, self.alive,
-                              off, c.proximity_c1, c.proximity_c2, c.offrunway_penalty)
-        terminated = self._all_inspected().unsqueeze(-1)
-        truncated = (self.steps >= c.max_steps).unsqueeze(-1) & ~terminated
-        return self._output(terminated, truncated, reward)
+        dead_t = None if all_alive else (~s.alive).t().to(self._dtype)
+        off_t = None
+        if c.offrunway_penalty:
+            off_t = (~over_area(pos, self.edges_x, self.edges_y, self.mask)).t().to(self._dtype)
+        reward = agent_reward_t(new, pos_t, dead_t, off_t, c.proximity_c1, c.proximity_c2,
+                                c.offrunway_penalty)
+        return self._output(reward=reward.t().unsqueeze(-1))
 
     # ----------------------------------------------------------------- output
-    def _all_inspected(self) -> torch.Tensor:
-        return self.inspected.flatten(1).all(dim=-1)
-
-    def _output(self, terminated, truncated, reward) -> TensorDict:
-        c, b, q = self.cfg, self.n_worlds, self.n_agents
-        hist = self.history if c.action_history else None
-        obs = build_observation(self.pos, self.vel, hist, self.inspected, self.others,
-                                self.p_scale, c.vel_max, c.accel_max)
-        agents = {"observation": obs, "position": self.pos, "velocity": self.vel,
-                  "alive": self.alive.unsqueeze(-1)}
+    def _output(self, reward) -> TensorDict:
+        c, s, b = self.cfg, self._s, self.n_worlds
+        terminated = (s.tiles_sum >= self._n_cells).unsqueeze(-1)
+        truncated = (s.steps >= c.max_steps).unsqueeze(-1) & ~terminated
+        # a copy (contiguous() would alias the state when B = 1): [B, S_L·S_W] 0/1
+        tiles = s.tiles.view(-1, b).t().clone(memory_format=torch.contiguous_format)
+        s.inspected = tiles.bool().view(b, c.tiles_long, c.tiles_wide)
+        hist = s.history if c.action_history else None
+        obs = build_observation(s.pos, s.vel, hist, tiles.mul_(2).sub_(1), self.p_scale,
+                                c.vel_max, c.accel_max)
+        # fresh tensors, never the state itself: consumers (TorchRL's partial-reset merge,
+        # collectors) may write into the returned data
+        agents = {"observation": obs, "position": s.pos.clone(), "velocity": s.vel.clone(),
+                  "alive": s.alive.unsqueeze(-1).clone()}
         if reward is not None:
-            agents["reward"] = reward
-        return TensorDict(
-            {"agents": TensorDict(agents, batch_size=(b, q), device=self.device),
-             "inspected": self.inspected, "failure_step": self.fail_step,
-             "step_count": self.steps.unsqueeze(-1),
+            agents["reward"] = reward.clone(memory_format=torch.contiguous_format)
+        # shapes and device hold by construction (check_env_specs in the tests): skip
+        # TensorDict's per-entry validation, as TorchRL's own brax wrapper does
+        return TensorDict._new_unsafe(
+            {"agents": TensorDict._new_unsafe(agents, batch_size=self._bq, device=self.device),
+             "inspected": s.inspected, "failure_step": s.fail_step.clone(),
+             "step_count": s.steps.unsqueeze(-1).clone(),
              "done": terminated | truncated, "terminated": terminated, "truncated": truncated},
-            batch_size=(b,), device=self.device)
+            batch_size=self.batch_size, device=self.device)

@@ -1,0 +1,113 @@
+"""The inspection rule: a closed segment touching a closed tile rectangle marks the tile."""
+
+from fractions import Fraction
+
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from runway_rl.envs.coverage import over_area, segment_hits
+from runway_rl.envs.geometry import tile_edges
+
+# indoor geometry: 4 m x 4 m, tiles 0.5 m along x (8) and 1 m along y (4)
+EX, EY = tile_edges(4.0, 4.0, 8, 4, dtype=torch.float32)
+
+
+def hits_of(p0, p1):
+    """Set of (j, k) touched by one segment p0 -> p1 (m) on the indoor grid."""
+    h = segment_hits(torch.tensor([p0], dtype=torch.float32),
+                     torch.tensor([p1], dtype=torch.float32), EX, EY)[0]
+    return {tuple(ix) for ix in h.nonzero().tolist()}
+
+
+def exact_touch(p0, p1, rect) -> bool:
+    """Exact (rational) separating-axis test: closed segment vs closed rectangle."""
+    (x0, y0), (x1, y1) = [(Fraction(a), Fraction(b)) for a, b in (p0, p1)]
+    lx, hx, ly, hy = (Fraction(v) for v in rect)
+    if max(x0, x1) < lx or min(x0, x1) > hx or max(y0, y1) < ly or min(y0, y1) > hy:
+        return False
+    side = [(x1 - x0) * (cy - y0) - (y1 - y0) * (cx - x0)
+            for cx in (lx, hx) for cy in (ly, hy)]
+    return not (all(s > 0 for s in side) or all(s < 0 for s in side))
+
+
+def test_fast_diagonal_pass_through_a_tile_corner():
+    # (-1.5, -1.5) -> (-0.5, -0.5) passes exactly through the corner (-1, -1) of 4 tiles
+    assert hits_of((-1.5, -1.5), (-0.5, -0.5)) == {(0, 0), (1, 0), (1, 1), (2, 0), (2, 1), (3, 1)}
+
+
+def test_fast_pass_marks_every_tile_it_flies_across():
+    # 3.8 m in one step (much faster than one tile per step): nothing may be skipped
+    got = hits_of((-1.9, -1.9), (1.9, 0.1))
+    expected = {(j, k) for j in range(8) for k in range(4)
+                if exact_touch((-1.9, -1.9), (1.9, 0.1),
+                               (EX[j].item(), EX[j + 1].item(), EY[k].item(), EY[k + 1].item()))}
+    assert got == expected and len(got) == 10  # 4 + 5 + 1 tiles in rows 0, 1, 2
+
+
+def test_segment_along_tile_edges_marks_both_sides():
+    # along the horizontal edge y = 0 (between rows 1 and 2)
+    assert hits_of((-1.75, 0.0), (-0.25, 0.0)) == {(j, k) for j in range(4) for k in (1, 2)}
+    # along the vertical edge x = -1 (between columns 1 and 2), y from -1.5 to 0.5
+    assert hits_of((-1.0, -1.5), (-1.0, 0.5)) == {(j, k) for j in (1, 2) for k in (0, 1, 2)}
+
+
+def test_stationary_points():
+    assert hits_of((0.0, 0.0), (0.0, 0.0)) == {(3, 1), (3, 2), (4, 1), (4, 2)}  # a corner
+    assert hits_of((0.3, 0.4), (0.3, 0.4)) == {(4, 2)}  # inside one tile
+    assert hits_of((2.0, 2.0), (2.0, 2.0)) == {(7, 3)}  # the far corner of the grid
+    assert hits_of((-3.0, -3.0), (-3.0, -3.0)) == set()  # parked outside the area
+
+
+def test_segments_outside_or_grazing_the_area():
+    assert hits_of((-3.0, -3.0), (-2.0, -2.0)) == {(0, 0)}  # ends on the grid corner
+    assert hits_of((-3.0, 2.5), (3.0, 2.5)) == set()  # passes beside the area
+    assert hits_of((-3.0, -2.0), (3.0, -2.0)) == {(j, 0) for j in range(8)}  # along the border
+    assert hits_of((-2.5, 0.0), (-2.0, 0.5)) == {(0, 2)}  # ends on the outer edge
+    assert hits_of((-2.5, 0.0), (-2.0, 1.0)) == {(0, 2), (0, 3)}  # ends on an outer corner
+
+
+def test_batched_shapes():
+    p0 = torch.zeros(3, 2, 2)
+    p1 = torch.ones(3, 2, 2)
+    assert segment_hits(p0, p1, EX, EY).shape == (3, 2, 8, 4)
+
+
+coord = st.floats(-2.625, 2.625, allow_nan=False, width=32)
+# points on the lattice of tile edges and half-tiles: exact touches of corners and edges
+lattice = st.tuples(st.integers(-12, 12).map(lambda i: i * 0.25),
+                    st.integers(-6, 6).map(lambda i: i * 0.5))
+
+
+@settings(max_examples=150, deadline=None, derandomize=True)
+@given(st.one_of(st.tuples(st.tuples(coord, coord), st.tuples(coord, coord)),
+                 st.tuples(lattice, lattice)))
+def test_matches_exact_rational_reference(seg):
+    """Every tile the exact test sees touched (or not) with a 1e-5 m margin agrees."""
+    p0, p1 = seg
+    got = hits_of(p0, p1)
+    for j in range(8):
+        for k in range(4):
+            r = (EX[j].item(), EX[j + 1].item(), EY[k].item(), EY[k + 1].item())
+            e = 1e-5
+            grown = (r[0] - e, r[1] + e, r[2] - e, r[3] + e)
+            shrunk = (r[0] + e, r[1] - e, r[2] + e, r[3] - e)
+            if exact_touch(p0, p1, shrunk):
+                assert (j, k) in got, (p0, p1, j, k)
+            if not exact_touch(p0, p1, grown):
+                assert (j, k) not in got, (p0, p1, j, k)
+    if all(float(v).is_integer() or (4 * v).is_integer() for v in (*p0, *p1)):
+        # lattice points are exact in float32: no margin at all
+        assert got == {(j, k) for j in range(8) for k in range(4) if exact_touch(
+            p0, p1, (EX[j].item(), EX[j + 1].item(), EY[k].item(), EY[k + 1].item()))}
+
+
+def test_over_area_is_the_closed_union_of_existing_tiles():
+    mask = torch.ones(8, 4, dtype=torch.bool)
+    mask[4:, 2:] = False  # L shape: the quadrant x > 0, y > 0 is cut
+    pos = torch.tensor([[0.5, 0.5], [-0.5, 0.5], [0.5, -0.5], [2.0, -2.0], [2.01, 0.0],
+                        [-2.0, 2.0], [0.0, 0.0], [1.0, 0.0], [1.0, 0.01], [0.0, 1.5],
+                        [0.01, 1.5], [-2.0, -2.0001]])
+    expected = [False, True, True, True, False, True, True, True, False, True, False, False]
+    assert over_area(pos, EX, EY, mask).tolist() == expected
+    assert over_area(pos.view(3, 4, 2), EX, EY, mask).flatten().tolist() == expected
