@@ -24,7 +24,7 @@ from runway_rl.envs import RunwayConfig
 from runway_rl.evaluation.cli_config import GUIDANCE_CHOICES
 from runway_rl.evaluation.harness import evaluate
 from runway_rl.evaluation.initial_conditions import parse_failure
-from runway_rl.evaluation.report import markdown_table, paper_time, table_row, write_json
+from runway_rl.evaluation.report import markdown_table, paper_times, table_row, write_json
 from runway_rl.paper import TABLE1
 
 log = logging.getLogger("runway_rl.evaluate")
@@ -90,7 +90,7 @@ def run(cfg: DictConfig, out_dir: Path | None = None) -> dict:
     write_json(doc_path, doc)
     zig = f"zigzag_{cfg.name}"
     case = zig if cfg.guidance == "zigzag" and zig in TABLE1 else cfg.name
-    rows = [table_row(cfg.name, cfg.guidance, s, paper_time(case)) for s in results.values()]
+    rows = [table_row(cfg.name, cfg.guidance, s, paper_times(case)) for s in results.values()]
     (out / "eval.md").write_text(markdown_table(rows))
     print(markdown_table(rows), end="")
     print(f"wrote {doc_path} and {out / 'eval.md'}")

@@ -15,7 +15,8 @@ from typing import Any
 from runway_rl.paper import TABLE1
 
 COLUMNS = ["case", "guidance", "mode", "failure", "success %", "time s", "paper sim time s",
-           "lower bound s", "gap s", "speed m/s", "distance m", "tiles left", "off area s"]
+           "paper exp time s", "lower bound s", "gap s", "speed m/s", "distance m", "tiles left",
+           "off area s"]
 
 
 def clean(obj: Any) -> Any:
@@ -52,17 +53,18 @@ def failure_label(failure) -> str:
     return f"quad {failure[0]} at {failure[1]:g} s"
 
 
-def paper_time(case: str | None):
-    """The paper's simulated solve time (s) of a TABLE1 case name, or None."""
+def paper_times(case: str | None) -> tuple:
+    """The paper's (simulated, flight experiment) solve times (s) of a TABLE1 case name."""
     entry = TABLE1.get(case) if case else None
-    return entry[1] if entry else None
+    return (entry[1], entry[2]) if entry else (None, None)
 
 
-def table_row(case: str, guidance: str, stats: dict, paper: float | None = None) -> list[str]:
+def table_row(case: str, guidance: str, stats: dict, paper: tuple = (None, None)) -> list[str]:
+    """One Markdown row; paper = (simulated, experiment) times from ``paper_times``."""
     t, sd = stats.get("solve_time_mean"), stats.get("solve_time_std")
     time = "—" if t is None else f"{t:.1f} ± {sd:.1f}" if sd is not None else f"{t:.1f}"
     return [case, guidance, stats.get("dynamics", "—"), failure_label(stats.get("failure")),
-            _num(100 * stats["success_rate"], 0), time, _num(paper),
+            _num(100 * stats["success_rate"], 0), time, _num(paper[0]), _num(paper[1]),
             _num(stats.get("lower_bound_mean")), _num(stats.get("gap_mean")),
             _num(stats.get("mean_speed"), 2), _num(stats.get("mean_distance")),
             _num(stats.get("tiles_left_mean"), 2), _num(stats.get("time_off_area_mean"))]

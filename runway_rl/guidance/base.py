@@ -8,7 +8,9 @@ A guidance is a ``TensorDictModuleBase`` that reads the env's keys and writes
 * delay compensation: the env applies the command issued D steps earlier, so the
   guidance remembers its last D commands [B, Q, D, 2] and predicts each quad's
   position and velocity at the moment the new command will act (``predict``), with the
-  env's own motion model (``runway_rl.envs.dynamics``);
+  env's own motion model (``runway_rl.envs.dynamics``) for the mode of the guidance's
+  cfg — a guidance built for "kinematics" and run in "dynamics" mode predicts with
+  the wrong model, as a policy trained in kinematics would;
 * failed quads get a zero command.
 
 Subclasses implement ``control(td, pos, vel, path, fresh)`` returning [B, Q, 2] m/s² from
@@ -81,7 +83,8 @@ class Guidance(TensorDictModuleBase):
         points = [pos]
         for i in range(n):  # D is small (3): a loop over time, not over worlds or agents
             cmd = self.history[:, :, i]
-            if c.dynamics == "kinematics":
+            if c.dynamics == "kinematics":  # (its precondition: |v| <= v_max per axis)
+                vel = vel.clamp(-c.vel_max, c.vel_max)
                 pos, vel = kinematics_step(pos, vel, cmd, c.dt, c.vel_max)
             else:
                 pos, vel, _, acc_prev = dynamics_step(
