@@ -82,3 +82,12 @@ def test_failure_needs_two_quads_and_bad_arguments():
         evaluate(one, g, n_worlds=0)
     with pytest.raises(ValueError, match="RunwayConfig"):
         evaluate({"length": 4.0}, g)
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
+def test_cuda_gives_the_cpu_numbers():
+    cfg = preset("indoor", n_agents=2)
+    cpu = evaluate(cfg, make_guidance("planner", cfg), n_worlds=16)
+    gpu = evaluate(cfg, make_guidance("planner", cfg).to("cuda"), n_worlds=16, device="cuda")
+    assert gpu["success_rate"] == cpu["success_rate"]
+    assert gpu["solve_time_mean"] == pytest.approx(cpu["solve_time_mean"], abs=0.5)
