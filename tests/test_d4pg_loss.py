@@ -154,3 +154,11 @@ def test_atom_count_mismatch_is_reported():
     loss = D4PGLoss(actor, critic, 0.0, 5.0, n_atoms=21)
     with pytest.raises(ValueError, match="n_atoms=21"):
         loss(bandit_batch(4, torch.Generator().manual_seed(0), torch.zeros(4, 1)))
+
+
+def test_missing_entry_is_named():
+    _, _, loss = make_loss()
+    td = bandit_batch(4, torch.Generator().manual_seed(0), torch.zeros(4, 1))
+    del td["gamma"]
+    with pytest.raises(ValueError, match="gamma"):
+        loss(td)

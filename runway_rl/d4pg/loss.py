@@ -91,6 +91,15 @@ class D4PGLoss(LossModule):
                                                        device=device))
         self.v_min, self.v_max, self.n_atoms = float(v_min), float(v_max), n_atoms
 
+    @property
+    def in_keys(self) -> list:
+        """Every entry the loss reads from a sample."""
+        k = self.tensor_keys
+        obs = list(self.actor_network.in_keys)
+        keys = {*obs, *self.critic_network.in_keys, *[("next", *_tup(x)) for x in obs],
+                ("next", *_tup(k.reward)), ("next", *_tup(k.terminated)), k.discount}
+        return sorted(keys, key=str)
+
     # ----------------------------------------------------------------- helpers
     def _run(self, name: str, td: TensorDictBase, params: TensorDictBase) -> TensorDictBase:
         """Run network ``name`` on ``td`` with ``params``. The online parameters are the
@@ -132,7 +141,7 @@ class D4PGLoss(LossModule):
     def _column(self, td: TensorDictBase, key: NestedKey, dtype: torch.dtype) -> torch.Tensor:
         x = td.get(key, None)
         if x is None:
-            raise KeyError(f"D4PGLoss: sample has no {key!r} entry (see transitions.py)")
+            raise ValueError(f"D4PGLoss: the sample has no {key!r} entry (see transitions.py)")
         x = x.to(dtype)
         return x if x.shape == td.batch_size + (1,) else x.reshape(td.batch_size + (1,))
 
@@ -163,8 +172,11 @@ class D4PGLoss(LossModule):
                                       dt)
             return project_categorical(probs, self.support, reward, discount, 1.0 - terminated)
 
-    def loss_critic(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
-        """(reduced critic loss, per-sample cross-entropy [N]); writes "td_error"."""
+    def loss_critic(self, tensordict: TensorDictBase
+                    ) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
+        """(reduced cross-entropy, (online logits [N, K] detached, target [N, K])).
+
+        Writes the per-sample cross-entropy [N] to "td_error" (the priority)."""
         target = self.target_distribution(tensordict)
         td = tensordict.select(*self.critic_network.in_keys, strict=True)
         logits = self._critic_logits(td, self.critic_network_params)

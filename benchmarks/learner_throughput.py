@@ -1,0 +1,192 @@
+"""D4PG learner throughput on CPU: gradient updates per second vs the arithmetic floor.
+
+    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/learner_throughput.py --threads 1
+    OMP_NUM_THREADS=2 .venv/bin/python benchmarks/learner_throughput.py --threads 2
+
+For the paper's networks (actor and critic 400-300, 51 atoms, batch 256) at observation
+sizes 42 and 296, with a uniform and a prioritised replay of 1e6 transitions, it measures
+  * updates/s of the full step: sample -> D4PGLearner.update -> priority update,
+  * the time split: sampling, loss forward, backward, Adam steps, target update, priorities,
+  * the floor set by the arithmetic: FLOPs of one update (counted layer by layer below)
+    divided by a measured matmul rate (256x400 @ 400x300), and a shape-aware floor (the
+    measured time of every GEMM of one update, each at its own shape).
+Prints a table and writes JSON next to this file (results/learner_throughput_<threads>t.json).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+import torch
+from tensordict import TensorDict
+from torchrl.data import Bounded
+
+from runway_rl.d4pg import D4PGLearner, make_actor, make_critic, make_replay_buffer
+
+HIDDEN, ATOMS, ACT, BATCH = (400, 300), 51, 2, 256
+
+
+# ------------------------------------------------------------------ arithmetic
+def update_gemms(obs: int, n: int = BATCH, hidden=HIDDEN, atoms: int = ATOMS,
+                 act: int = ACT) -> list[tuple[int, int, int]]:
+    """Every (M, K, N) matmul of one D4PG update (forward and backward), batch n.
+
+    Actor: obs -> h1 -> h2 -> act. Critic: obs -> h1, (h1 -> h2) + (act -> h2), -> atoms.
+    A layer [n, k] -> [n, m] costs (n, k, m) forward; its backward costs (m, n, k) for the
+    weight gradient and (n, m, k) for the input gradient (skipped where the input needs no
+    gradient: the first layer, detached weights, data inputs).
+    """
+    h1, h2 = hidden
+    actor = [(obs, h1), (h1, h2), (h2, act)]
+    critic = [(obs, h1), (h1, h2), (act, h2), (h2, atoms)]
+    fwd = lambda layers: [(n, k, m) for k, m in layers]
+    wgrad = lambda layers: [(m, n, k) for k, m in layers]
+    igrad = lambda layers: [(n, m, k) for k, m in layers]
+    g = []
+    g += fwd(actor) + fwd(critic)  # target actor and target critic on s'
+    g += fwd(critic) + wgrad(critic) + igrad([(h1, h2), (h2, atoms)])  # critic loss
+    g += fwd(actor) + fwd(critic)  # actor loss: mu(s), Z(s, mu(s)) with frozen critic
+    g += igrad([(act, h2), (h2, atoms)])  # dZ/da through the frozen critic
+    g += wgrad(actor) + igrad(actor[1:])  # back into the actor
+    return g
+
+
+def flops(gemms) -> float:
+    return float(sum(2 * m * k * n for m, k, n in gemms))
+
+
+def time_call(fn, reps: int, warmup: int = 5) -> float:
+    for _ in range(warmup):
+        fn()
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        fn()
+    return (time.perf_counter() - t0) / reps
+
+
+def matmul_rate(reps: int = 300) -> float:
+    """GFLOP/s of a [256, 400] @ [400, 300] matmul (the update's dominant shape)."""
+    a, b = torch.randn(256, 400), torch.randn(400, 300)
+    return 2 * 256 * 400 * 300 / time_call(lambda: a @ b, reps) / 1e9
+
+
+def shape_floor(gemms, reps: int = 100) -> float:
+    """Seconds: sum of each GEMM of one update timed alone at its own shape."""
+    total, cache = 0.0, {}
+    for shape in gemms:
+        if shape not in cache:
+            m, k, n = shape
+            a, b = torch.randn(m, k), torch.randn(k, n)
+            cache[shape] = time_call(lambda a=a, b=b: a @ b, reps)
+        total += cache[shape]
+    return total
+
+
+# ------------------------------------------------------------------ the learner
+def filled_buffer(obs: int, prioritized: bool, capacity: int) -> object:
+    rb = make_replay_buffer(capacity=capacity, batch_size=BATCH, prioritized=prioritized,
+                            generator=torch.Generator().manual_seed(0))
+    chunk = 100_000
+    for start in range(0, capacity, chunk):
+        n = min(chunk, capacity - start)
+        rb.extend(TensorDict({
+            "agents": {"observation": torch.randn(n, obs), "action": torch.rand(n, ACT) * 4 - 2},
+            "next": {"agents": {"observation": torch.randn(n, obs),
+                                "reward": torch.rand(n, 1) * 3},
+                     "terminated": torch.rand(n, 1) < 0.01, "done": torch.rand(n, 1) < 0.01},
+            "gamma": torch.full((n, 1), 0.99 ** 5),
+            "steps_to_next_obs": torch.full((n, 1), 5, dtype=torch.int64)}, [n]))
+    return rb
+
+
+def make_learner(obs: int) -> D4PGLearner:
+    torch.manual_seed(0)
+    actor = make_actor(obs, Bounded(-2.0, 2.0, (ACT,)), hidden=HIDDEN)
+    critic = make_critic(obs, ACT, n_atoms=ATOMS, hidden=HIDDEN)
+    return D4PGLearner(actor, critic, v_min=-1.0, v_max=32.0, n_atoms=ATOMS)
+
+
+def full_step_rate(learner, rb, prioritized: bool, reps: int) -> float:
+    def step():
+        s = rb.sample()
+        learner.update(s)
+        if prioritized:
+            rb.update_tensordict_priority(s)
+    return 1.0 / time_call(step, reps)
+
+
+def split(learner, rb, prioritized: bool, reps: int) -> dict[str, float]:
+    """Mean ms per phase of the same step as ``D4PGLearner.update``, timed phase by phase."""
+    t = dict.fromkeys(["sample", "loss_forward", "backward", "adam", "target_update",
+                       "priority_update"], 0.0)
+    loss, up = learner.loss, learner.target_updater
+    for i in range(reps + 5):
+        c0 = time.perf_counter()
+        s = rb.sample()
+        c1 = time.perf_counter()
+        out = loss(s)
+        c2 = time.perf_counter()
+        learner.actor_optim.zero_grad(set_to_none=True)
+        learner.critic_optim.zero_grad(set_to_none=True)
+        (out["loss_actor"] + out["loss_critic"]).backward()
+        c3 = time.perf_counter()
+        learner.critic_optim.step()
+        learner.actor_optim.step()
+        c4 = time.perf_counter()
+        up.step()
+        c5 = time.perf_counter()
+        if prioritized:
+            rb.update_tensordict_priority(s)
+        c6 = time.perf_counter()
+        if i >= 5:
+            for k, (a, b) in zip(t, [(c0, c1), (c1, c2), (c2, c3), (c3, c4), (c4, c5), (c5, c6)]):
+                t[k] += (b - a) * 1e3 / reps
+    return t
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--capacity", type=int, default=1_000_000)
+    p.add_argument("--reps", type=int, default=60)
+    p.add_argument("--obs", type=int, nargs="+", default=[42, 296])
+    p.add_argument("--out", default=str(Path(__file__).parent / "results"))
+    args = p.parse_args()
+    torch.set_num_threads(args.threads)
+    rate = matmul_rate()
+    load = os.getloadavg()[0]
+    rows = []
+    print(f"threads={args.threads} matmul 256x400x300: {rate:.1f} GFLOP/s, load {load:.2f}")
+    for obs in args.obs:
+        gemms = update_gemms(obs)
+        f = flops(gemms)
+        floor_simple = rate * 1e9 / f
+        floor_shapes = 1.0 / shape_floor(gemms)
+        for prioritized in (False, True):
+            learner = make_learner(obs)
+            rb = filled_buffer(obs, prioritized, args.capacity)
+            ups = full_step_rate(learner, rb, prioritized, args.reps)
+            phases = split(learner, rb, prioritized, args.reps)
+            row = {"obs": obs, "replay": "prioritized" if prioritized else "uniform",
+                       "capacity": len(rb), "threads": args.threads, "updates_per_s": ups,
+                       "gflop_per_update": f / 1e9, "floor_simple": floor_simple,
+                       "floor_shapes": floor_shapes, "frac_simple": ups / floor_simple,
+                       "frac_shapes": ups / floor_shapes, "matmul_gflops": rate, "load": load,
+                       "split_ms": phases}
+            rows.append(row)
+            print(f"obs {obs:3d} {row['replay']:11s}: {ups:6.1f} upd/s | floor {floor_simple:6.1f} "
+                  f"(matmul rate) {floor_shapes:6.1f} (per-shape) -> {100 * ups / floor_simple:4.0f} % "
+                  f"/ {100 * ups / floor_shapes:4.0f} % | " + " ".join(
+                      f"{k} {v:.2f}" for k, v in phases.items()) + " ms", flush=True)
+            del rb
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"learner_throughput_{args.threads}t.json").write_text(json.dumps(rows, indent=1))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,80 @@
+"""End to end: D4PG learns to inspect a 1-quad, 2 x 2-tile area (collect -> n-step ->
+prioritised replay -> update), judged by the deterministic policy on fixed starts."""
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.collectors import Collector
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from runway_rl.d4pg import (
+    D4PGLearner,
+    GaussianExploration,
+    TransitionBuilder,
+    make_actor,
+    make_critic,
+    make_replay_buffer,
+    support_bounds,
+)
+from runway_rl.envs import RunwayInspectionEnv, preset
+
+MAX_STEPS = 30  # 6 s
+
+
+def task(batch_size, seed):
+    cfg = preset("indoor", tiles_long=2, tiles_wide=2, n_agents=1, delay_steps=0,
+                 max_steps=MAX_STEPS)
+    return RunwayInspectionEnv(cfg, batch_size=batch_size, seed=seed)
+
+
+def evaluate(actor, n=32):
+    """Deterministic episodes from n fixed starts: (success rate, mean tiles inspected)."""
+    env = task(n, seed=123)
+    g = torch.Generator().manual_seed(7)
+    starts = (torch.rand(n, 1, 2, generator=g) * 2 - 1) * env.init_half_extent
+    td = env.reset(TensorDict({"agents": TensorDict({"position": starts}, [n, 1])}, [n]))
+    with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+        ro = env.rollout(MAX_STEPS, actor, tensordict=td, auto_reset=False,
+                         break_when_any_done=False, break_when_all_done=True)
+    covered = ro["next", "inspected"].flatten(-2)  # [n, T, 4]
+    success = covered.all(-1).any(-1).float().mean()
+    tiles = covered[:, -1].float().sum(-1).mean()
+    return float(success), float(tiles)
+
+
+@pytest.mark.slow
+def test_d4pg_learns_to_inspect_a_two_by_two_area():
+    torch.manual_seed(0)
+    env = task(16, seed=0)
+    hidden = (64, 64)
+    actor = make_actor(env.obs_dim, env.agent_action_spec, hidden=hidden)
+    critic = make_critic(env.obs_dim, 2, n_atoms=51, hidden=hidden)
+    v_min, v_max = support_bounds(env.n_tiles, v_margin=0.5)
+    learner = D4PGLearner(actor, critic, v_min=v_min, v_max=v_max, lr_actor=1e-4,
+                          lr_critic=1e-3, target_eps=0.005)
+    policy = GaussianExploration(actor, env.agent_action_spec, decay=0.98)
+    builder = TransitionBuilder(gamma=0.95, n_steps=3)
+    replay = make_replay_buffer(capacity=100_000, batch_size=256,
+                                generator=torch.Generator().manual_seed(0))
+    before = evaluate(actor)
+    collector = Collector(env, policy, frames_per_batch=16 * 10, total_frames=-1,
+                          auto_register_policy_transforms=False)
+    episodes = 0
+    try:
+        for i, batch in enumerate(collector):
+            episodes += int(batch["next", "done"].sum())
+            policy.set_episode(episodes // 16)  # episodes per world
+            replay.extend(builder(batch))
+            if len(replay) >= 500:
+                for _ in range(12):
+                    sample = replay.sample()
+                    learner.update(sample)
+                    replay.update_tensordict_priority(sample)
+            if i == 300:
+                break
+    finally:
+        collector.shutdown()
+    success, tiles = evaluate(actor)
+    assert before[0] == 0.0 and before[1] < 2.0  # the untrained policy does not solve it
+    assert success >= 0.8, (success, tiles)  # seeds 0-4: 0.6-1.0 on our CPU, seed 0: 1.0
+    assert tiles >= 3.75, (success, tiles)  # of 4 (the untrained policy: 1.3)
