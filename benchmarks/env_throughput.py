@@ -7,8 +7,8 @@ figure is the env's and not the random generator's). For every (grid, Q, B) it t
 * ``smr``:   ``env.step_and_maybe_reset(td)`` (what a collector calls, auto-resets included);
 * ``raw``:   ``env._step(td)`` alone (the env's own work, no TorchRL bookkeeping).
 
-Each figure is the best of ``--repeats`` timed runs (the machine is shared; the best run
-is the least disturbed one). ``--procs N`` runs N independent processes with
+Each figure is the best of ``--repeats`` timed runs, the modes interleaved (the machine
+is shared; the best run is the least disturbed one). ``--procs N`` runs N independent processes with
 ``--threads`` intra-op threads each, all at once, and reports their summed throughput
 (the all-core figure; one env per worker is how collectors scale).
 
@@ -37,14 +37,17 @@ def parse() -> argparse.Namespace:
                    choices=["step", "smr", "raw"])
     p.add_argument("--threads", type=int, default=1, help="intra-op threads per process")
     p.add_argument("--procs", type=int, default=1, help="independent processes run at once")
-    p.add_argument("--budget", type=float, default=4e6,
+    p.add_argument("--budget", type=float, default=2e6,
                    help="agent-steps per timed run (sets the number of steps)")
-    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--clock", choices=["wall", "cpu"], default="wall",
+                   help="wall: what a user sees; cpu: this thread's CPU time (robust to "
+                        "other processes sharing the cores, for --threads 1 only)")
     return p.parse_args()
 
 
 def time_config(grid: str, q: int, b: int, modes: list[str], budget: float,
-                repeats: int) -> dict[str, float]:
+                repeats: int, clock) -> dict[str, float]:
     """Best agent-steps/s of each mode for one (grid, Q, B)."""
     import torch
 
@@ -58,7 +61,7 @@ def time_config(grid: str, q: int, b: int, modes: list[str], budget: float,
 
     def run(mode: str, steps: int) -> float:
         td = env.reset()
-        t0 = time.perf_counter()
+        t0 = clock()
         for i in range(steps):
             td["agents", "action"] = pool[i % len(pool)]
             if mode == "step":
@@ -67,14 +70,15 @@ def time_config(grid: str, q: int, b: int, modes: list[str], budget: float,
                 _, td = env.step_and_maybe_reset(td)
             else:
                 td = env._step(td)
-        return time.perf_counter() - t0
+        return clock() - t0
 
-    out = {}
     for mode in modes:
         run(mode, min(n, 20))  # warm-up
-        best = min(run(mode, n) for _ in range(repeats))
-        out[mode] = b * q * n / best
-    return out
+    best = dict.fromkeys(modes, float("inf"))
+    for _ in range(repeats):  # interleaved: every mode sees the same machine load
+        for mode in modes:
+            best[mode] = min(best[mode], run(mode, n))
+    return {mode: b * q * n / t for mode, t in best.items()}
 
 
 def worker(args: argparse.Namespace, barrier, queue) -> None:
@@ -87,8 +91,9 @@ def worker(args: argparse.Namespace, barrier, queue) -> None:
             for b in args.worlds:
                 if barrier is not None:
                     barrier.wait()  # all processes time the same config together
+                clock = time.perf_counter if args.clock == "wall" else time.thread_time
                 results[(grid, q, b)] = time_config(grid, q, b, args.modes, args.budget,
-                                                    args.repeats)
+                                                    args.repeats, clock)
     queue.put(results)
 
 
@@ -110,7 +115,7 @@ def main() -> None:
             p.join()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
-          f"{args.procs} process(es) x {args.threads} thread(s), "
+          f"{args.procs} process(es) x {args.threads} thread(s), {args.clock} clock, "
           f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS')}, load(1 min) {load:.2f}")
     print("| grid | Q | B | " + " | ".join(f"{m} (M agent-steps/s)" for m in args.modes) + " |")
     print("|---|---|---|" + "---|" * len(args.modes))

@@ -192,3 +192,29 @@ def test_wrong_reset_inputs_raise_clear_errors():
         env.reset(scripted(3, 2, failure_step=torch.zeros(3, 1, dtype=torch.int64)))
     with pytest.raises(ValueError, match="contains NaN or inf"):
         env.reset(scripted(3, 2, pos=torch.full((3, 2, 2), float("inf"))))
+
+
+def test_partial_reset_merge_matches_torchrls():
+    """The env's row-wise merge of a partial reset gives TorchRL's result, key for key."""
+    from torchrl.envs import EnvBase
+
+    class TorchRLMerge(RunwayInspectionEnv):
+        _reset_proc_data = EnvBase._reset_proc_data
+
+    results, inputs = [], []
+    for cls in (RunwayInspectionEnv, TorchRLMerge):
+        env = cls(preset("indoor", n_agents=2, failure_prob=0.5), batch_size=6, seed=4)
+        td = env.reset()
+        td["agents", "action"] = torch.linspace(-2, 2, 24).view(6, 2, 2)
+        _, nxt = env.step_and_maybe_reset(td)
+        nxt["done"] = torch.tensor([True, False, False, True, False, False]).view(6, 1)
+        inputs.append(nxt.clone())
+        results.append((env.maybe_reset(nxt), env.pos.clone()))
+    (mine, pos_a), (ref, pos_b) = results
+    assert set(mine.keys(True, True)) == set(ref.keys(True, True))
+    for key in ref.keys(True, True):
+        assert torch.equal(mine[key], ref[key]), key
+    assert torch.equal(pos_a, pos_b)
+    assert (mine["step_count"][:, 0] == torch.tensor([0, 1, 1, 0, 1, 1])).all()
+    # the input's entries are replaced, never written into
+    assert torch.equal(inputs[0]["agents", "observation"], inputs[1]["agents", "observation"])

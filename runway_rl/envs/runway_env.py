@@ -157,9 +157,15 @@ class RunwayInspectionEnv(EnvBase):
             mask = tensordict.get("_reset").reshape(b).to(self.device)
         else:
             mask = torch.ones(b, dtype=torch.bool, device=self.device)
-        pos = (torch.rand(b, q, 2, generator=self._rng, device=self.device, dtype=self._dtype)
+        # random starts are drawn for the restarted worlds only
+        rows = None if bool(mask.all()) else mask.nonzero().squeeze(-1)
+        n = b if rows is None else rows.numel()
+        pos = (torch.rand(n, q, 2, generator=self._rng, device=self.device, dtype=self._dtype)
                * 2 - 1) * self.init_half_extent
-        fail = self._sample_failures(b)
+        fail = self._sample_failures(n)
+        if rows is not None:
+            pos = self._s.pos.index_put((rows,), pos)
+            fail = self._s.fail_step.index_put((rows,), fail)
         if tensordict is not None:
             p = tensordict.get(("agents", "position"), None)
             if p is not None:
@@ -168,7 +174,33 @@ class RunwayInspectionEnv(EnvBase):
             if f is not None:
                 fail = self._check_given(f, (b, q), "failure_step").to(torch.int64)
         self._s.reset_worlds(mask, pos, fail, self._undone_init)
-        return self._output(reward=None)
+        # a partial reset writes out only the restarted worlds' observations (the others'
+        # rows are 0: TorchRL's reset takes them from the input, see module docstring)
+        return self._output(reward=None, rows=rows)
+
+    def _reset_proc_data(self, tensordict, tensordict_reset):
+        """TorchRL's post-reset step, with a cheaper merge of a partial reset.
+
+        Hand-written: TorchRL merges with ``torch.where`` over every world and entry
+        (~2 ms at B = 4096 here, on every collector step that ends an episode somewhere);
+        copying in only the restarted worlds' rows gives the same data (tested), and like
+        TorchRL's it replaces the input's entries instead of writing into them. Anything
+        but a root "_reset" over entries the input already holds goes to TorchRL's path.
+        """
+        reset = None if tensordict is None else tensordict.get("_reset", None)
+        if (reset is None or bool(reset.all())
+                or not set(tensordict_reset.keys(True, True)) <= set(tensordict.keys(True, True))):
+            return super()._reset_proc_data(tensordict, tensordict_reset)
+        self._complete_done(self.full_done_spec, tensordict_reset)
+        self._reset_check_done(tensordict, tensordict_reset)
+        del tensordict["_reset"]
+        rows = reset.reshape(-1).nonzero().squeeze(-1)
+        for key, old in tensordict.items(True, True):  # entries are replaced, as TorchRL's
+            new = tensordict_reset.get(key, None)  # entries reset does not write: 0 (pad)
+            new = old.new_zeros(()).expand(rows.shape[0], *old.shape[1:]) if new is None \
+                else new[rows]
+            tensordict.set(key, old.index_put((rows,), new))
+        return tensordict
 
     def _check_given(self, value: torch.Tensor, shape: tuple, key) -> torch.Tensor:
         value = torch.as_tensor(value, device=self.device)
@@ -234,16 +266,27 @@ class RunwayInspectionEnv(EnvBase):
         return self._output(reward=reward.t().unsqueeze(-1))
 
     # ----------------------------------------------------------------- output
-    def _output(self, reward) -> TensorDict:
+    def _output(self, reward, rows: torch.Tensor | None = None) -> TensorDict:
+        """The data written out; with ``rows`` (world indices), observations only there."""
         c, s, b = self.cfg, self._s, self.n_worlds
         terminated = (s.tiles_sum >= self._n_cells).unsqueeze(-1)
         truncated = (s.steps >= c.max_steps).unsqueeze(-1) & ~terminated
-        # a copy (contiguous() would alias the state when B = 1): [B, S_L·S_W] 0/1
-        tiles = s.tiles.view(-1, b).t().clone(memory_format=torch.contiguous_format)
-        s.inspected = tiles.bool().view(b, c.tiles_long, c.tiles_wide)
         hist = s.history if c.action_history else None
-        obs = build_observation(s.pos, s.vel, hist, tiles.mul_(2).sub_(1), self.p_scale,
-                                c.vel_max, c.accel_max)
+        if rows is None:
+            # a copy (contiguous() would alias the state when B = 1): [B, S_L·S_W] 0/1
+            tiles = s.tiles.view(-1, b).t().clone(memory_format=torch.contiguous_format)
+            s.inspected = tiles.bool().view(b, c.tiles_long, c.tiles_wide)
+            obs = build_observation(s.pos, s.vel, hist, tiles.mul_(2).sub_(1), self.p_scale,
+                                    c.vel_max, c.accel_max)
+        else:
+            tiles = s.tiles.view(-1, b)[:, rows].t().contiguous()  # [n, S_L·S_W]
+            s.inspected = s.inspected.clone()
+            s.inspected[rows] = tiles.bool().view(-1, c.tiles_long, c.tiles_wide)
+            obs = s.pos.new_zeros(b, self.n_agents, self.obs_dim)
+            obs[rows] = build_observation(s.pos[rows], s.vel[rows],
+                                          None if hist is None else hist[rows],
+                                          tiles.mul_(2).sub_(1), self.p_scale, c.vel_max,
+                                          c.accel_max)
         # fresh tensors, never the state itself: consumers (TorchRL's partial-reset merge,
         # collectors) may write into the returned data
         agents = {"observation": obs, "position": s.pos.clone(), "velocity": s.vel.clone(),
