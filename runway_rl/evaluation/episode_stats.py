@@ -32,7 +32,9 @@ class EpisodeStats:
         self.dt = dt
         self.edges_x, self.edges_y, self.mask = edges_x, edges_y, mask
         self.active = torch.ones(b, dtype=torch.bool, device=device)  # episode running
-        self.ret, self.dist, self.fly_time, self.off_time = z(b, q), z(b, q), z(b, q), z(b, q)
+        self.ret, self.dist = z(b, q), z(b, q)
+        self.fly_steps = torch.zeros(b, q, dtype=torch.int64, device=device)
+        self.off_steps = torch.zeros(b, q, dtype=torch.int64, device=device)
         self.steps = torch.zeros(b, dtype=torch.int64, device=device)
         self.success = torch.zeros(b, dtype=torch.bool, device=device)
         self.alive_end = torch.ones(b, q, dtype=torch.bool, device=device)
@@ -42,22 +44,18 @@ class EpisodeStats:
         """Add one step from td (before) to nxt (after). Returns the still-running mask [B]."""
         act = self.active
         a2 = act.unsqueeze(-1)
-        alive = nxt.get(ALIVE).squeeze(-1)  # [B, Q] working after the step
-        flew = a2 & alive
-        p0, p1 = td.get(POS).to(torch.float64), nxt.get(POS).to(torch.float64)
-        step_len = (p1 - p0).norm(dim=-1)
-        self.dist += torch.where(flew, step_len, 0.0)
-        self.fly_time += flew * self.dt
-        off = ~over_area(nxt.get(POS), self.edges_x, self.edges_y, self.mask)
-        self.off_time += (flew & off) * self.dt
-        reward = nxt.get(REWARD).squeeze(-1).to(torch.float64)
-        self.ret += torch.where(a2, reward, 0.0)
-        self.alive_end = torch.where(a2, alive, self.alive_end)
-        self.steps += act.long()
-        done = nxt.get("done").reshape(-1)
+        flew = a2 & nxt.get(ALIVE).squeeze(-1)  # [B, Q] working during this step
+        p1 = nxt.get(POS)
+        self.dist += (p1 - td.get(POS)).norm(dim=-1) * flew
+        self.fly_steps += flew
+        self.off_steps += flew & ~over_area(p1, self.edges_x, self.edges_y, self.mask)
+        self.ret += nxt.get(REWARD).squeeze(-1) * a2
+        self.alive_end = torch.where(a2, flew, self.alive_end)
+        self.steps += act
+        done = nxt.get("done").view(-1)
         ending = act & done
-        self.success |= ending & nxt.get("terminated").reshape(-1)
-        left = (~nxt.get("inspected") & self.mask).flatten(1).sum(-1)
+        self.success |= ending & nxt.get("terminated").view(-1)
+        left = (self.mask & ~nxt.get("inspected")).flatten(1).sum(-1)
         self.tiles_left = torch.where(ending, left, self.tiles_left)
         self.active = act & ~done
         return self.active
@@ -65,8 +63,9 @@ class EpisodeStats:
     def per_world(self) -> dict[str, torch.Tensor]:
         """Per-world values [B] (float64) and flags, after the last update."""
         q_alive = self.alive_end.sum(-1).clamp_min(1)
-        flown = self.fly_time > 0
-        speed = torch.where(flown, self.dist / self.fly_time.clamp_min(1e-12), 0.0)
+        fly_time = self.fly_steps * self.dt
+        flown = self.fly_steps > 0
+        speed = torch.where(flown, self.dist / fly_time.clamp_min(1e-12), 0.0)
         n_flown = flown.sum(-1)
         return {
             "success": self.success,
@@ -75,7 +74,7 @@ class EpisodeStats:
             "distance": self.dist.mean(-1),
             "speed": speed.sum(-1) / n_flown.clamp_min(1),
             "has_speed": n_flown > 0,
-            "time_off_area": self.off_time.mean(-1),
+            "time_off_area": (self.off_steps * self.dt).mean(-1),
             "tiles_left": self.tiles_left.to(torch.float64),
         }
 

@@ -9,8 +9,9 @@ tensor control over [B, Q]:
 * a TP is done once, for each of its (up to two) lanes, the oscillation coordinate has
   passed the lane's extreme while the advance coordinate was inside that lane, first for
   the lane before the boundary, then for the lane after it (judged on the predicted
-  state, i.e. once the commands already sent make it happen); TPs whose tiles are all
-  inspected — by anyone, counting what the sent commands will inspect — are skipped;
+  state, i.e. once the commands already sent make it happen); a lane with no pending
+  tile left — inspected by anyone, counting what the sent commands will inspect —
+  needs nothing, and TPs between two such lanes are skipped;
 * the oscillation axis flies time-optimally to the TP's turning coordinate and stops
   there (``control.accel_to``);
 * the advance axis is paced to cross the TP's boundary when the oscillation axis is
