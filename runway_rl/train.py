@@ -27,7 +27,7 @@ from runway_rl.envs import RunwayConfig, RunwayInspectionEnv
 from runway_rl.evaluation.harness import evaluate
 from runway_rl.training import artifacts, schema  # noqa: F401  (schema registers base_train)
 from runway_rl.training.checkpoint import load_checkpoint, rng_state, save_checkpoint, set_rng_state
-from runway_rl.training.collector import default_workers, make_collector
+from runway_rl.training.collector import dead_workers, default_workers, make_collector
 from runway_rl.training.devices import resolve_device
 from runway_rl.training.loggers import RunLogger
 from runway_rl.training.resume import prepare_run
@@ -71,6 +71,10 @@ class Components:
     credit: float = 0.0
     curve: list = field(default_factory=list)
     wandb_id: str | None = None
+
+
+class CollectorFailure(RuntimeError):
+    """A collector worker died; the run stopped after writing a checkpoint."""
 
 
 def build_components(cfg: DictConfig, run_dir: Path, resume: bool = False) -> Components:
@@ -147,6 +151,7 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False,
         frames_per_batch=cfg.collector.frames_per_batch,
         threads_per_worker=cfg.collector.threads_per_worker, sync=cfg.collector.sync,
         seed=cfg.seed + 7919 * counters["batches"], backend=cfg.collector.backend,
+        ray=OmegaConf.to_container(cfg.collector.ray),
         init_random_frames=0 if resume else cfg.collector.init_random_frames)
     bar = tqdm(total=t.max_updates, initial=counters["updates"], disable=not t.progress,
                desc=cfg.name, unit="upd", dynamic_ncols=True)
@@ -154,7 +159,19 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False,
     start, wall0, u0 = time.perf_counter(), counters["wall_s"], counters["updates"]
     metrics = {}
     try:
-        for batch in collector:
+        batches = iter(collector)
+        while True:
+            try:
+                batch = next(batches)
+            except StopIteration:
+                break
+            except Exception as err:  # a worker died or hung: keep the data, stop cleanly
+                counters["wall_s"] = wall0 + time.perf_counter() - start
+                checkpoint()
+                raise CollectorFailure(
+                    f"experience collection failed ({type(err).__name__}: {err}); a checkpoint "
+                    f"was written to {run_dir}/checkpoints/latest — continue with "
+                    f"resume={run_dir}") from err
             trans = builder(batch)
             replay.extend(trans)
             counters["batches"] += 1
@@ -189,6 +206,13 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False,
                 if u % t.checkpoint_every == 0:
                     counters["wall_s"] = wall0 + time.perf_counter() - start
                     checkpoint()
+            dead = dead_workers(collector)
+            if dead:  # pushing weights to a dead worker would wait for its ack forever
+                counters["wall_s"] = wall0 + time.perf_counter() - start
+                checkpoint()
+                raise CollectorFailure(
+                    f"collector worker(s) {dead} died; a checkpoint was written to "
+                    f"{run_dir}/checkpoints/latest — continue with resume={run_dir}")
             collector.update_policy_weights_()
             bar.update(counters["updates"] - bar.n)
             bar.set_postfix(frames=counters["frames"], succ=_fmt(last_eval.get("success_rate")),

@@ -201,3 +201,36 @@ def test_cuda_request_without_cuda_is_an_error(tmp_path):
     cfg, run, _ = prepare_run(cfg, run_dir=tmp_path / "c")
     with pytest.raises(RuntimeError, match="CUDA is not available"):
         train(cfg, run)
+
+
+def test_dead_worker_stops_cleanly_with_a_checkpoint(tmp_path, monkeypatch):
+    import runway_rl.train as train_mod
+
+    seen = {}
+    real = train_mod.make_collector
+
+    def spy(*args, **kwargs):
+        col = real(*args, **kwargs)
+        seen["procs"] = list(col.procs)
+        return col
+
+    monkeypatch.setattr(train_mod, "make_collector", spy)
+    cfg = _compose("trainer.max_updates=1000")
+    cfg, run, _ = prepare_run(cfg, run_dir=tmp_path / "w")
+    parts = train_mod.build_components(cfg, run, resume=False)
+    real_update = parts.learner.update
+
+    def update(sample):
+        if parts.counters["updates"] == 12 and seen["procs"][0].is_alive():
+            os.kill(seen["procs"][0].pid, signal.SIGKILL)
+        return real_update(sample)
+
+    monkeypatch.setattr(parts.learner, "update", update)
+    with pytest.raises(train_mod.CollectorFailure, match=f"resume={run}"):
+        train_mod.train(cfg, run, parts=parts)
+    state = load_checkpoint(run, replay=parts.replay)
+    assert state["counters"]["updates"] >= 12
+    assert state["counters"]["replay_size"] == len(parts.replay) > 0
+    for p in seen["procs"]:
+        p.join(timeout=10)
+        assert not p.is_alive()

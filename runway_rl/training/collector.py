@@ -17,12 +17,18 @@ from torchrl.collectors import MultiAsyncCollector, MultiSyncCollector
 
 from runway_rl.envs import RunwayConfig, RunwayInspectionEnv
 
-BACKENDS = ("local", "ray", "distributed")
+BACKENDS = ("local", "ray")
 
 
 def default_workers() -> int:
     """cores − 1, at least 1 (one core is left to the learner)."""
     return max(1, (os.cpu_count() or 1) - 1)
+
+
+def dead_workers(collector) -> list[str]:
+    """Worker processes of a local collector that are no longer alive (with exit codes)."""
+    return [f"{p.name} (pid {p.pid}, exit code {p.exitcode})"
+            for p in getattr(collector, "procs", []) if not p.is_alive()]
 
 
 def make_env(env_cfg: dict, batch_size: int, seed: int | None = None,
@@ -46,20 +52,22 @@ class _EnvFactory:
 def make_collector(env_cfg: RunwayConfig, policy, *, workers: int, envs_per_worker: int,
                    frames_per_batch: int, threads_per_worker: int = 1, sync: bool = True,
                    seed: int = 0, total_frames: int = -1, backend: str = "local",
-                   init_random_frames: int = 0, device: str = "cpu"):
+                   init_random_frames: int = 0, device: str = "cpu", ray: dict | None = None):
     """A TorchRL multi-process collector yielding batches [K·B, T] (time last).
 
     ``frames_per_batch`` counts world-steps per worker batch (TorchRL's frames: B·T).
     """
-    if backend != "local":
-        raise ValueError(f"collector.backend={backend!r} is not available in this version; "
-                         f"use 'local' (known backends: {BACKENDS})")
+    if backend not in BACKENDS:
+        raise ValueError(f"collector.backend={backend!r} is unknown (known: {BACKENDS})")
     if frames_per_batch % envs_per_worker:
         raise ValueError(f"collector.frames_per_batch ({frames_per_batch}) must be a multiple "
                          f"of collector.envs_per_worker ({envs_per_worker})")
     cfg = env_cfg.to_dict()
     factories = [_EnvFactory(cfg, envs_per_worker, seed * 1000 + i, threads_per_worker)
                  for i in range(workers)]
+    if backend == "ray":
+        return make_ray_collector(factories, policy, frames_per_batch=frames_per_batch,
+                                  sync=sync, total_frames=total_frames, seed=seed, **(ray or {}))
     cls = MultiSyncCollector if sync else MultiAsyncCollector
     kwargs = dict(cat_results=0) if sync else {}
     collector = cls(
@@ -68,5 +76,39 @@ def make_collector(env_cfg: RunwayConfig, policy, *, workers: int, envs_per_work
         total_frames=total_frames, num_sub_threads=threads_per_worker,
         init_random_frames=init_random_frames or None, device=device,
         storing_device="cpu", **kwargs)
+    collector.set_seed(seed)
+    return collector
+
+
+def _import_ray():
+    try:
+        import ray  # noqa: F401
+        from torchrl.collectors.distributed import RayCollector
+    except ImportError as err:
+        raise ImportError("collector.backend=ray needs Ray: pip install 'runway_rl[distributed]' "
+                          f"(or pip install ray) — {err}") from None
+    return RayCollector
+
+
+def make_ray_collector(factories, policy, *, frames_per_batch: int, sync: bool,
+                       total_frames: int, seed: int, address: str | None = None,
+                       num_cpus_per_worker: float = 1.0, num_gpus_per_worker: float = 0.0):
+    """TorchRL ``RayCollector``: one Ray actor per worker, each running a TorchRL
+    ``Collector`` over its batched env. ``address=None`` starts a local cluster;
+    ``"auto"`` / ``"ray://host:port"`` joins an existing one. Weights reach the actors
+    through TorchRL's Ray weight-sync scheme on ``update_policy_weights_()``."""
+    RayCollector = _import_ray()
+    from torchrl.collectors import Collector
+
+    init = {"address": address} if address else {
+        "num_cpus": max(1, int(round(num_cpus_per_worker * len(factories)))),
+        "include_dashboard": False, "log_to_driver": False}
+    collector = RayCollector(
+        factories, policy, collector_class=Collector,
+        collector_kwargs={"device": "cpu", "storing_device": "cpu"},
+        num_collectors=len(factories), frames_per_batch=frames_per_batch,
+        total_frames=total_frames, sync=sync, ray_init_config=init,
+        remote_configs={"num_cpus": num_cpus_per_worker, "num_gpus": num_gpus_per_worker,
+                        "memory": 1024 ** 3})
     collector.set_seed(seed)
     return collector

@@ -38,14 +38,22 @@ class AlgoConfig:
 
 
 @dataclass
+class RayConfig:
+    address: Optional[str] = None  # None: start a local cluster; "auto" or "ray://host:port"
+    num_cpus_per_worker: float = 1.0
+    num_gpus_per_worker: float = 0.0
+
+
+@dataclass
 class CollectorConfig:
-    backend: str = "local"  # local (multi-process) | ray | distributed
+    backend: str = "local"  # local (multi-process) | ray
     workers: int = -1  # K worker processes; -1: cores − 1 (min 1)
     envs_per_worker: int = 64  # B worlds per worker
     frames_per_batch: int = 2048  # world-steps × agents per worker batch (multiple of B)
     threads_per_worker: int = 1
     sync: bool = True  # True: MultiSyncCollector (reproducible); False: MultiAsyncCollector
     init_random_frames: int = 0
+    ray: RayConfig = field(default_factory=RayConfig)
 
 
 @dataclass
