@@ -136,7 +136,7 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False,
             "learner": learner.state_dict(), "actor": actor.state_dict(),
             "counters": dict(counters), "credit": credit, "curve": list(curve),
             "rng": rng_state(), "config": OmegaConf.to_container(cfg, resolve=True),
-            "wandb_id": logger.wandb_id}, replay=replay)
+            "wandb_id": logger.wandb_id}, replay=replay if len(replay) else None)
 
     def evaluate_now() -> dict:
         stats = run_evaluation(actor, env_cfg, cfg, cfg.eval.n_worlds)
@@ -153,6 +153,8 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False,
         seed=cfg.seed + 7919 * counters["batches"], backend=cfg.collector.backend,
         ray=OmegaConf.to_container(cfg.collector.ray),
         init_random_frames=0 if resume else cfg.collector.init_random_frames)
+    if cfg.collector.backend == "ray":  # remote actors start with the learner's weights
+        collector.update_policy_weights_(explore)
     bar = tqdm(total=t.max_updates, initial=counters["updates"], disable=not t.progress,
                desc=cfg.name, unit="upd", dynamic_ncols=True)
     last_eval = evaluate_now() if counters["updates"] == 0 and not curve else {}

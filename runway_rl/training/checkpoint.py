@@ -84,7 +84,7 @@ def load_checkpoint(path: str | Path, replay=None) -> dict[str, Any]:
                               f"({type(err).__name__}: {err}); nothing was overwritten") from err
     if not isinstance(state, dict) or "counters" not in state:
         raise CheckpointError(f"checkpoint {ckpt / 'state.pt'} has no training state")
-    if replay is not None:
+    if replay is not None and state["counters"].get("replay_size", 1) > 0:
         if not (ckpt / "replay").exists():
             raise CheckpointError(f"checkpoint {ckpt} has no replay buffer")
         try:
