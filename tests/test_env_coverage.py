@@ -2,6 +2,7 @@
 
 from fractions import Fraction
 
+import pytest
 import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -111,3 +112,34 @@ def test_over_area_is_the_closed_union_of_existing_tiles():
     expected = [False, True, True, True, False, True, True, True, False, True, False, False]
     assert over_area(pos, EX, EY, mask).tolist() == expected
     assert over_area(pos.view(3, 4, 2), EX, EY, mask).flatten().tolist() == expected
+
+
+@pytest.mark.parametrize("grid", [(124.0, 12.5, 24, 12), (4.0, 4.0, 8, 4), (10.0, 3.0, 5, 3)])
+def test_windowed_and_dense_inspection_agree(grid, monkeypatch):
+    """The windowed tile test marks exactly the dense test's tiles (same arithmetic)."""
+    from runway_rl.envs import inspection
+
+    length, width, s_l, s_w = grid
+    ex, ey = tile_edges(length, width, s_l, s_w, dtype=torch.float32)
+    g = torch.Generator().manual_seed(s_l)
+    q, b = 3, 400
+    half = torch.tensor([length, width]).view(2, 1, 1) / 2
+    p0 = (torch.rand(2, q, b, generator=g) * 2.4 - 1.2) * half
+    step = torch.randn(2, q, b, generator=g) * torch.tensor([1.0, 0.3]).view(2, 1, 1)
+    p1 = p0 + step * (ex[1] - ex[0])
+    # exact corner / edge contacts: snap a third of the points onto the edge lattice
+    snap = torch.rand(q, b, generator=g) < 0.33
+    lattice = torch.stack([ex[torch.randint(0, s_l + 1, (q, b), generator=g)],
+                           ey[torch.randint(0, s_w + 1, (q, b), generator=g)]])
+    p1 = torch.where(snap, lattice, p1)
+    p0[:, 0, :50] = p1[:, 0, :50]  # some quads at rest
+    tiles = (torch.rand(b, s_l * s_w, generator=g) < 0.2).float()
+    monkeypatch.setattr(inspection, "_WINDOW_GAIN", 10**9)
+    dense = inspection.inspect_tiles(tiles.clone(), p0, p1, ex, ey)
+    monkeypatch.setattr(inspection, "_WINDOW_GAIN", 0)
+    windowed = inspection.inspect_tiles(tiles.clone(), p0, p1, ex, ey)
+    assert torch.equal(dense, windowed)
+    assert (dense >= tiles).all() and dense.sum() > tiles.sum()
+    # and both agree with the per-segment reference
+    seg = segment_hits(p0.permute(1, 2, 0), p1.permute(1, 2, 0), ex, ey).any(0)  # [B, S_L, S_W]
+    assert torch.equal(dense.bool(), tiles.bool() | seg.flatten(1))

@@ -28,7 +28,7 @@ def reference_penalty(pos, alive, c1, c2):
 @settings(max_examples=30, deadline=None, derandomize=True)
 @given(q=st.sampled_from([1, 2, 3]), dynamics=st.sampled_from(["kinematics", "dynamics"]),
        delay=st.sampled_from([0, 3]), shape=st.sampled_from(["rect", "C", "L"]),
-       name=st.sampled_from(["indoor", "outdoor"]), seed=st.integers(0, 2**16),
+       name=st.sampled_from(["indoor", "outdoor", "grid9x"]), seed=st.integers(0, 2**16),
        scale=st.floats(0.1, 3.0), off_penalty=st.sampled_from([0.0, 0.05]),
        fail=st.lists(st.integers(-1, STEPS), min_size=3, max_size=3))
 def test_episode_invariants(q, dynamics, delay, shape, name, seed, scale, off_penalty, fail):

@@ -38,12 +38,15 @@ def touch_scores(p0: torch.Tensor, p1: torch.Tensor, edges_x: torch.Tensor,
                  edges_y: torch.Tensor) -> torch.Tensor:
     """Touch score of each segment p0 → p1 against each tile: >= 0 iff they touch.
 
-    p0, p1: [2, *N] m (x row, y row; N e.g. (Q, B)). edges_x [S_L + 1], edges_y [S_W + 1] m.
-    Returns float [S_L, S_W, *N] (m², only its sign matters).
+    p0, p1: [2, *N] m (x row, y row; N e.g. (Q, B)). edges_x [S_L + 1] and edges_y
+    [S_W + 1] m, shared by all segments — or [S_L + 1, *N] / [S_W + 1, *N], a window of
+    consecutive edges per segment. Returns float [S_L, S_W, *N] (m², only its sign
+    matters).
     """
     x0, y0, x1, y1 = p0[0], p0[1], p1[0], p1[1]
     col = (-1,) + (1,) * x0.dim()
-    ex, ey = edges_x.view(col), edges_y.view(col)
+    ex = edges_x.view(col) if edges_x.dim() == 1 else edges_x
+    ey = edges_y.view(col) if edges_y.dim() == 1 else edges_y
     # corner c = (ex_a, ey_b) lies on the side s = dx·(ey_b − y0) − dy·(ex_a − x0)
     # of the segment's line: s = ay_b − bx_a with per-axis terms
     bx = (ex - x0) * (y1 - y0)  # [S_L + 1, *N]

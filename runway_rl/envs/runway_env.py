@@ -40,9 +40,10 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from runway_rl.envs.config import RunwayConfig
-from runway_rl.envs.coverage import over_area, touch_scores
+from runway_rl.envs.coverage import over_area
 from runway_rl.envs.dynamics import dynamics_step, kinematics_step
 from runway_rl.envs.geometry import tile_edges
+from runway_rl.envs.inspection import inspect_tiles
 from runway_rl.envs.observation import build_observation, cyclic_others, observation_size
 from runway_rl.envs.reward import agent_reward_t
 from runway_rl.envs.state import WorldState, transposed
@@ -70,7 +71,7 @@ class RunwayInspectionEnv(EnvBase):
         self.mask = torch.tensor(cfg.tile_mask(), dtype=torch.bool, device=dev)
         self.n_tiles = int(self.mask.sum())
         self.others = cyclic_others(q, device=dev)
-        self._undone_init = (~self.mask).to(dtype).unsqueeze(-1)  # [S_L, S_W, 1], 1 = done
+        self._undone_init = (~self.mask).to(dtype)  # [S_L, S_W]: tiles outside count as done
         half = torch.tensor([cfg.length / 2, cfg.width / 2], dtype=dtype, device=dev)
         self.init_half_extent = 2 * cfg.init_extent * half  # ±init_extent·(L, W)
         self.park = -(half + cfg.park_offset)  # m, where failed quads are parked
@@ -250,10 +251,8 @@ class RunwayInspectionEnv(EnvBase):
         s.pos, s.vel, s.pos_t = pos, vel, pos_t
 
         # coverage: touched by some working quad's segment; masked-out tiles are already 1
-        score = touch_scores(start_t, pos_t, self.edges_x, self.edges_y)
-        best = score.amax(dim=2) if q > 1 else score[:, :, 0]  # [S_L, S_W, B]
-        s.tiles = torch.maximum(s.tiles, best.sign_().add_(1).clamp_(max=1))  # 1 if >= 0
-        tiles_sum = s.tiles.sum(dim=(0, 1))
+        s.tiles = inspect_tiles(s.tiles, start_t, pos_t, self.edges_x, self.edges_y)
+        tiles_sum = s.tiles.sum(dim=1)
         new, s.tiles_sum = tiles_sum - s.tiles_sum, tiles_sum  # [B] newly inspected
         s.steps = s.steps + 1
 
@@ -272,16 +271,14 @@ class RunwayInspectionEnv(EnvBase):
         terminated = (s.tiles_sum >= self._n_cells).unsqueeze(-1)
         truncated = (s.steps >= c.max_steps).unsqueeze(-1) & ~terminated
         hist = s.history if c.action_history else None
+        shape = (c.tiles_long, c.tiles_wide)
         if rows is None:
-            # a copy (contiguous() would alias the state when B = 1): [B, S_L·S_W] 0/1
-            tiles = s.tiles.view(-1, b).t().clone(memory_format=torch.contiguous_format)
-            s.inspected = tiles.bool().view(b, c.tiles_long, c.tiles_wide)
-            obs = build_observation(s.pos, s.vel, hist, tiles.mul_(2).sub_(1), self.p_scale,
-                                    c.vel_max, c.accel_max)
+            s.inspected = s.tiles.bool().view(b, *shape)
+            obs = build_observation(s.pos, s.vel, hist, torch.mul(s.tiles, 2).sub_(1),
+                                    self.p_scale, c.vel_max, c.accel_max)
         else:
-            tiles = s.tiles.view(-1, b)[:, rows].t().contiguous()  # [n, S_L·S_W]
-            s.inspected = s.inspected.clone()
-            s.inspected[rows] = tiles.bool().view(-1, c.tiles_long, c.tiles_wide)
+            tiles = s.tiles[rows]  # [n, S_L·S_W] 0/1
+            s.inspected = s.inspected.index_put((rows,), tiles.bool().view(-1, *shape))
             obs = s.pos.new_zeros(b, self.n_agents, self.obs_dim)
             obs[rows] = build_observation(s.pos[rows], s.vel[rows],
                                           None if hist is None else hist[rows],
