@@ -81,7 +81,7 @@ __all__ = [
     "clean",
     "failure_label",
     "markdown_table",
-    "paper_time",
+    "paper_times",
     "table_row",
     "write_json",
 ]
