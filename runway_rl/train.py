@@ -27,7 +27,8 @@ from runway_rl.envs import RunwayConfig, RunwayInspectionEnv
 from runway_rl.evaluation.harness import evaluate
 from runway_rl.training import artifacts, schema  # noqa: F401  (schema registers base_train)
 from runway_rl.training.checkpoint import load_checkpoint, rng_state, save_checkpoint, set_rng_state
-from runway_rl.training.collector import dead_workers, default_workers, make_collector
+from runway_rl.training.collector import (dead_workers, default_workers, make_collector,
+                                          shutdown_collector)
 from runway_rl.training.devices import resolve_device
 from runway_rl.training.loggers import RunLogger
 from runway_rl.training.resume import prepare_run
@@ -138,6 +139,13 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False,
             "rng": rng_state(), "config": OmegaConf.to_container(cfg, resolve=True),
             "wandb_id": logger.wandb_id}, replay=replay if len(replay) else None)
 
+    def collection_failed(why: str, err: Exception | None = None):
+        counters["wall_s"] = wall0 + time.perf_counter() - start
+        checkpoint()
+        raise CollectorFailure(f"experience collection failed: {why}; a checkpoint was written "
+                               f"to {run_dir}/checkpoints/latest — continue with "
+                               f"resume={run_dir}") from err
+
     def evaluate_now() -> dict:
         stats = run_evaluation(actor, env_cfg, cfg, cfg.eval.n_worlds)
         row = {k: counters[k] for k in ("updates", "frames", "episodes", "wall_s")}
@@ -168,12 +176,7 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False,
             except StopIteration:
                 break
             except Exception as err:  # a worker died or hung: keep the data, stop cleanly
-                counters["wall_s"] = wall0 + time.perf_counter() - start
-                checkpoint()
-                raise CollectorFailure(
-                    f"experience collection failed ({type(err).__name__}: {err}); a checkpoint "
-                    f"was written to {run_dir}/checkpoints/latest — continue with "
-                    f"resume={run_dir}") from err
+                collection_failed(f"{type(err).__name__}: {err}", err)
             trans = builder(batch)
             replay.extend(trans)
             counters["batches"] += 1
@@ -210,12 +213,11 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False,
                     checkpoint()
             dead = dead_workers(collector)
             if dead:  # pushing weights to a dead worker would wait for its ack forever
-                counters["wall_s"] = wall0 + time.perf_counter() - start
-                checkpoint()
-                raise CollectorFailure(
-                    f"collector worker(s) {dead} died; a checkpoint was written to "
-                    f"{run_dir}/checkpoints/latest — continue with resume={run_dir}")
-            collector.update_policy_weights_()
+                collection_failed(f"worker(s) {dead} died")
+            try:
+                collector.update_policy_weights_()
+            except Exception as err:  # noqa: BLE001 - e.g. a Ray actor that died
+                collection_failed(f"weight push failed ({type(err).__name__}: {err})", err)
             bar.update(counters["updates"] - bar.n)
             bar.set_postfix(frames=counters["frames"], succ=_fmt(last_eval.get("success_rate")),
                             solve_s=_fmt(last_eval.get("solve_time_mean")), refresh=False)
@@ -228,7 +230,7 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False,
         checkpoint()
         raise
     finally:
-        collector.shutdown()
+        shutdown_collector(collector)
         bar.close()
     counters["wall_s"] = wall0 + time.perf_counter() - start
     checkpoint()

@@ -106,9 +106,26 @@ def make_ray_collector(factories, policy, *, frames_per_batch: int, sync: bool,
     collector = RayCollector(
         factories, policy, collector_class=Collector,
         collector_kwargs={"device": "cpu", "storing_device": "cpu"},
-        num_collectors=len(factories), frames_per_batch=frames_per_batch,
-        total_frames=total_frames, sync=sync, ray_init_config=init,
+        # sync batches stack every actor's: keep frames_per_batch per worker, as locally
+        num_collectors=len(factories),
+        frames_per_batch=frames_per_batch * (len(factories) if sync else 1),
+        total_frames=total_frames if total_frames > 0 else 2 ** 62,  # RayCollector: -1 stops at once
+        sync=sync, ray_init_config=init,
         remote_configs={"num_cpus": num_cpus_per_worker, "num_gpus": num_gpus_per_worker,
                         "memory": 1024 ** 3})
     collector.set_seed(seed)
+    collector.runway_owns_ray = address is None  # we started the cluster: stop it at the end
     return collector
+
+
+def shutdown_collector(collector) -> None:
+    """Stop the workers (and a Ray cluster this run started); never raises."""
+    try:
+        if getattr(collector, "runway_owns_ray", False):
+            collector.shutdown(shutdown_ray=True)
+        else:
+            collector.shutdown()
+    except Exception as err:  # noqa: BLE001 - shutting down must not mask the real error
+        import logging
+
+        logging.getLogger("runway_rl.train").warning("collector shutdown: %s", err)
