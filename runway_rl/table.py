@@ -16,6 +16,8 @@ from pathlib import Path
 from runway_rl.paper import TABLE1
 
 MODES = (("kinematics", "kinematics"), ("dynamics", "dynamics"),
+         ("kinematics_failure_random", "kinematics, random failures as in training"),
+         ("dynamics_failure_random", "dynamics, random failures as in training"),
          ("dynamics_failure_20s", "dynamics, quad 0 fails at 20 s"))
 COLUMNS = ["case", "ours: mode", "success %", "time s", "speed m/s", "distance m",
            "lower bound s", "paper sim time s", "paper exp time s", "paper exp success %"]

@@ -47,14 +47,18 @@ def run_evaluation(actor, env_cfg: RunwayConfig, cfg: DictConfig, n_worlds: int,
 
 
 def final_evaluation(actor, env_cfg: RunwayConfig, cfg: DictConfig) -> dict:
-    """The eval.json of a run: dynamics and kinematics modes on final_n_worlds worlds, and
-    for Q > 1 also with quad 0 failing at 20 s (the paper's flight tests)."""
+    """The eval.json of a run, keyed as ``python -m runway_rl.evaluate`` keys its results:
+    kinematics and dynamics without failures, with random failures as in training when
+    the task has them, and for Q > 1 with quad 0 failing at 20 s (the paper's flights)."""
+    from runway_rl.evaluate import mode_key
+
     n = cfg.eval.final_n_worlds
-    out = {"dynamics": run_evaluation(actor, env_cfg, cfg, n, "dynamics"),
-           "kinematics": run_evaluation(actor, env_cfg, cfg, n, "kinematics")}
+    cases = [(m, None) for m in ("kinematics", "dynamics")]
+    if env_cfg.n_agents > 1 and env_cfg.failure_prob > 0:
+        cases += [(m, "random") for m in ("kinematics", "dynamics")]
     if env_cfg.n_agents > 1:
-        out["dynamics_failure_20s"] = run_evaluation(actor, env_cfg, cfg, n, "dynamics", (0, 20.0))
-    return out
+        cases.append(("dynamics", (0, 20.0)))
+    return {mode_key(m, f): run_evaluation(actor, env_cfg, cfg, n, m, f) for m, f in cases}
 
 
 @dataclass

@@ -56,7 +56,8 @@ def test_figures_and_table(results, tmp_path):
     assert all(p.stat().st_size > 1000 for p in paths)
     rows = collect(results)
     modes = [r[1] for r in rows]
-    assert modes == ["kinematics", "dynamics", "dynamics, quad 0 fails at 20 s"]
+    assert modes == ["kinematics", "dynamics", "kinematics, random failures as in training",
+                     "dynamics, random failures as in training", "dynamics, quad 0 fails at 20 s"]
     assert all(r[0] == "outdoor 2Q (failure-tolerant)" and r[7] == "44.7" for r in rows)
     md, cv = write_table(rows, tmp_path)
     assert md.read_text().count("\n") == 2 + len(rows)
@@ -74,3 +75,22 @@ def test_ema_matches_the_paper_smoothing():
     assert list(ema([0.0, 10.0, 10.0], 0.9)) == pytest.approx([0.0, 1.0, 1.9])
     assert list(ema([float("nan"), 2.0, float("nan")], 0.5)) == pytest.approx(
         [float("nan"), 2.0, 2.0], nan_ok=True)
+
+
+def test_evaluate_cli_reproduces_the_runs_eval_json(results, tmp_path):
+    import json
+    import os
+    import subprocess
+    import sys
+
+    run = results / "outdoor2q"
+    ev = json.loads((run / "eval.json").read_text())["results"]
+    root = Path(__file__).resolve().parents[1]
+    out = subprocess.run(
+        [sys.executable, "-m", "runway_rl.evaluate", f"run={run}", f"out={tmp_path}",
+         "n_worlds=4", "failure=[0,20.0]", "modes=[dynamics]", f"hydra.run.dir={tmp_path}/h"],
+        cwd=root, env={**os.environ, "OMP_NUM_THREADS": "1"}, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-2000:]
+    again = json.loads((tmp_path / "eval.json").read_text())["results"]
+    for key in ("success_rate", "mean_return", "mean_distance", "tiles_left_mean"):
+        assert again["dynamics_failure_20s"][key] == ev["dynamics_failure_20s"][key], key
