@@ -57,7 +57,7 @@ def time_config(grid: str, q: int, b: int, modes: list[str], budget: float,
     env = RunwayInspectionEnv(cfg, batch_size=b, seed=0)
     gen = torch.Generator().manual_seed(0)
     pool = [(torch.rand(b, q, 2, generator=gen) * 2 - 1) * cfg.accel_max for _ in range(8)]
-    n = int(max(10, min(3000, budget / (b * q))))
+    n = int(max(10, min(1000, budget / (b * q))))
 
     def run(mode: str, steps: int) -> float:
         td = env.reset()

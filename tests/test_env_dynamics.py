@@ -159,3 +159,17 @@ def test_commands_are_clipped_to_the_action_bound():
     td["agents", "action"] = torch.full((2, 1, 2), 50.0)
     td = env.step(td)["next"]
     assert torch.allclose(td["agents", "velocity"], torch.full((2, 1, 2), 0.4))
+
+
+def test_kinematics_clips_an_over_limit_velocity_at_once():
+    # |v| > v_max can come from a dynamics-mode state: clipped at the start of the step
+    pos = torch.zeros(4, 2, dtype=torch.float64)
+    vel = torch.tensor([[5.5, -5.5], [5.5, 0.0], [5.5, 0.0], [4.5, 0.0]], dtype=torch.float64)
+    acc = torch.tensor([[0.0, 0.0], [1.0, 0.0], [-1.0, 0.0], [-2.0, 0.0]], dtype=torch.float64)
+    p, v = kinematics_step(pos, vel, acc, 0.2, 5.0)
+    assert torch.isfinite(p).all()
+    assert v[:2].abs().max() == 5.0 and torch.allclose(p[:2], v[:2] * 0.2)
+    # braking but still over the bound at the end: the free parabola
+    assert v[2, 0].item() == 5.0 and p[2, 0].item() == pytest.approx(5.5 * 0.2 - 0.5 * 0.04)
+    # braking back under the bound: free motion too
+    assert v[3, 0].item() == pytest.approx(4.1) and p[3, 0].item() == pytest.approx(4.5 * 0.2 - 0.04)

@@ -21,19 +21,19 @@ def kinematics_step(pos: torch.Tensor, vel: torch.Tensor, acc: torch.Tensor,
                     dt: float, vel_max: float) -> tuple[torch.Tensor, torch.Tensor]:
     """Exact clipped double integrator.
 
-    pos [..., 2] m, vel [..., 2] m/s (|v| <= v_max per axis), acc [..., 2] m/s².
-    Returns (new position m, new velocity m/s).
-
-    A component that saturates at time t_s of the step cruises at ±v_max for the rest
-    of it, so it falls behind the free parabola by a·(dt − t_s)²/2 = e²/(2a), with
-    e = v_free − v_new the clipped-off velocity (e = 0 when nothing saturates).
+    pos [..., 2] m, vel [..., 2] m/s, acc [..., 2] m/s². Returns (new position m, new
+    velocity m/s). A component that saturates at time t_s of the step cruises at ±v_max
+    for the remaining τ = dt − t_s = e / a, with e = v_free − v_new the clipped-off
+    velocity (τ = 0 when nothing saturates). A component already beyond ±v_max and not
+    braking back under it is clipped at once (τ = dt).
     """
     v_free = torch.add(vel, acc, alpha=dt)
     v_new = v_free.clamp(-vel_max, vel_max)
-    excess = v_free - v_new
-    lag = (excess * excess).div_(acc).nan_to_num_(0.0)  # e²/a; a = 0 ⇒ e = 0: 0/0 -> 0
-    pos_new = torch.add(pos, vel, alpha=dt).add_(acc, alpha=0.5 * dt * dt)
-    return pos_new.sub_(lag, alpha=0.5), v_new
+    # e/a: 0/0 (a = 0, nothing clipped) -> 0; e/±0 = ±inf (a = 0, over the bound) -> dt
+    tau = (v_free - v_new).div_(acc).nan_to_num_(0.0, dt, dt).clamp_(0.0, dt)
+    t_s = dt - tau
+    pos_new = torch.addcmul(pos, vel, t_s).addcmul_(acc, t_s * t_s, value=0.5)
+    return pos_new.addcmul_(v_new, tau), v_new
 
 
 def dynamics_step(pos: torch.Tensor, vel: torch.Tensor, force: torch.Tensor,
