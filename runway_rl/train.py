@@ -154,6 +154,11 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False,
         stats = run_evaluation(actor, env_cfg, cfg, cfg.eval.n_worlds)
         row = {k: counters[k] for k in ("updates", "frames", "episodes", "wall_s")}
         row.update({k: v for k, v in stats.items() if isinstance(v, (int, float))})
+        if cfg.eval.target_policy:  # the Polyak-averaged actor, for comparison
+            with target_actor_of(learner, actor):
+                tgt = run_evaluation(actor, env_cfg, cfg, cfg.eval.n_worlds)
+            row.update({f"target_{k}": tgt[k] for k in ("success_rate", "solve_time_mean",
+                                                         "mean_return")})
         curve.append(row)
         logger.log({f"eval/{k}": v for k, v in row.items() if k not in counters}, counters["updates"])
         return stats
@@ -250,6 +255,11 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False,
         artifacts.export(run_dir, Path(cfg.export))
         log.info("artefacts exported to %s", cfg.export)
     return result
+
+
+def target_actor_of(learner: D4PGLearner, actor):
+    """Context in which ``actor`` carries the learner's target (Polyak-averaged) weights."""
+    return learner.loss.target_actor_network_params.to_module(actor)
 
 
 def _noise_episodes(episodes: int, n_worlds: int, mode: str) -> float:

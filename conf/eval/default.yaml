@@ -5,3 +5,4 @@ seed: 12345
 dynamics: dynamics
 failure: train        # train: failures drawn as in training; null: none; [agent, time_s]: scripted
 final_n_worlds: 256
+target_policy: true  # also evaluate the target (Polyak-averaged) actor: curve columns target_*

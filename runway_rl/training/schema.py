@@ -91,6 +91,7 @@ class EvalConfig:
     dynamics: str = "dynamics"  # kinematics | dynamics
     failure: Optional[Any] = "train"  # "train" (as in training) | null | [agent, time_s]
     final_n_worlds: int = 256
+    target_policy: bool = True  # also evaluate the target (Polyak-averaged) actor
 
 
 @dataclass
