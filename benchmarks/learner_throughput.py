@@ -5,7 +5,8 @@
 
 For the paper's networks (actor and critic 400-300, 51 atoms, batch 256) at observation
 sizes 42 and 296, with a uniform and a prioritised replay of 1e6 transitions, it measures
-  * updates/s of the full step: sample -> D4PGLearner.update -> priority update,
+  * updates/s of the full step: sample -> D4PGLearner.update -> priority update (best of
+    5 windows of 30 steps, and the average over all windows),
   * the time split: sampling, loss forward, backward, Adam steps, target update, priorities,
   * the floor set by the arithmetic: FLOPs of one update (counted layer by layer below)
     divided by a measured matmul rate (256x400 @ 400x300), and a shape-aware floor (the
@@ -59,29 +60,34 @@ def flops(gemms) -> float:
     return float(sum(2 * m * k * n for m, k, n in gemms))
 
 
-def time_call(fn, reps: int, warmup: int = 5) -> float:
+def time_call(fn, reps: int, warmup: int = 5, trials: int = 1) -> float:
+    """Seconds per call: the best of ``trials`` windows of ``reps`` calls (the machine is
+    shared; the best window is the least disturbed one)."""
     for _ in range(warmup):
         fn()
-    t0 = time.perf_counter()
-    for _ in range(reps):
-        fn()
-    return (time.perf_counter() - t0) / reps
+    best = float("inf")
+    for _ in range(trials):
+        t0 = time.perf_counter()
+        for _ in range(reps):
+            fn()
+        best = min(best, (time.perf_counter() - t0) / reps)
+    return best
 
 
-def matmul_rate(reps: int = 300) -> float:
+def matmul_rate(reps: int = 100, trials: int = 5) -> float:
     """GFLOP/s of a [256, 400] @ [400, 300] matmul (the update's dominant shape)."""
     a, b = torch.randn(256, 400), torch.randn(400, 300)
-    return 2 * 256 * 400 * 300 / time_call(lambda: a @ b, reps) / 1e9
+    return 2 * 256 * 400 * 300 / time_call(lambda: a @ b, reps, trials=trials) / 1e9
 
 
-def shape_floor(gemms, reps: int = 100) -> float:
+def shape_floor(gemms, reps: int = 50, trials: int = 5) -> float:
     """Seconds: sum of each GEMM of one update timed alone at its own shape."""
     total, cache = 0.0, {}
     for shape in gemms:
         if shape not in cache:
             m, k, n = shape
             a, b = torch.randn(m, k), torch.randn(k, n)
-            cache[shape] = time_call(lambda a=a, b=b: a @ b, reps)
+            cache[shape] = time_call(lambda a=a, b=b: a @ b, reps, trials=trials)
         total += cache[shape]
     return total
 
@@ -110,13 +116,17 @@ def make_learner(obs: int) -> D4PGLearner:
     return D4PGLearner(actor, critic, v_min=-1.0, v_max=32.0, n_atoms=ATOMS)
 
 
-def full_step_rate(learner, rb, prioritized: bool, reps: int) -> float:
+def full_step_rate(learner, rb, prioritized: bool, reps: int, trials: int) -> tuple[float, float]:
+    """(best-window, whole-run) updates/s of sample -> update -> priority update."""
     def step():
         s = rb.sample()
         learner.update(s)
         if prioritized:
             rb.update_tensordict_priority(s)
-    return 1.0 / time_call(step, reps)
+    t0 = time.perf_counter()
+    best = time_call(step, reps, trials=trials)
+    mean = (time.perf_counter() - t0) / (5 + reps * trials)
+    return 1.0 / best, 1.0 / mean
 
 
 def split(learner, rb, prioritized: bool, reps: int) -> dict[str, float]:
@@ -152,33 +162,35 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--capacity", type=int, default=1_000_000)
-    p.add_argument("--reps", type=int, default=60)
+    p.add_argument("--reps", type=int, default=30)
+    p.add_argument("--trials", type=int, default=5)
     p.add_argument("--obs", type=int, nargs="+", default=[42, 296])
     p.add_argument("--out", default=str(Path(__file__).parent / "results"))
     args = p.parse_args()
     torch.set_num_threads(args.threads)
-    rate = matmul_rate()
-    load = os.getloadavg()[0]
     rows = []
-    print(f"threads={args.threads} matmul 256x400x300: {rate:.1f} GFLOP/s, load {load:.2f}")
+    print(f"threads={args.threads}, load {os.getloadavg()[0]:.2f} (1-min average)")
     for obs in args.obs:
         gemms = update_gemms(obs)
         f = flops(gemms)
-        floor_simple = rate * 1e9 / f
-        floor_shapes = 1.0 / shape_floor(gemms)
         for prioritized in (False, True):
             learner = make_learner(obs)
             rb = filled_buffer(obs, prioritized, args.capacity)
-            ups = full_step_rate(learner, rb, prioritized, args.reps)
+            load = os.getloadavg()[0]
+            rate = matmul_rate()  # measured next to each run: the neighbours come and go
+            floor_simple = rate * 1e9 / f
+            floor_shapes = 1.0 / shape_floor(gemms)
+            ups, ups_mean = full_step_rate(learner, rb, prioritized, args.reps, args.trials)
             phases = split(learner, rb, prioritized, args.reps)
             row = {"obs": obs, "replay": "prioritized" if prioritized else "uniform",
-                       "capacity": len(rb), "threads": args.threads, "updates_per_s": ups,
-                       "gflop_per_update": f / 1e9, "floor_simple": floor_simple,
-                       "floor_shapes": floor_shapes, "frac_simple": ups / floor_simple,
-                       "frac_shapes": ups / floor_shapes, "matmul_gflops": rate, "load": load,
-                       "split_ms": phases}
+                   "capacity": len(rb), "threads": args.threads, "updates_per_s": ups,
+                   "updates_per_s_whole_run": ups_mean, "gflop_per_update": f / 1e9,
+                   "floor_simple": floor_simple, "floor_shapes": floor_shapes,
+                   "frac_simple": ups / floor_simple, "frac_shapes": ups / floor_shapes,
+                   "matmul_gflops": rate, "load": load, "split_ms": phases}
             rows.append(row)
-            print(f"obs {obs:3d} {row['replay']:11s}: {ups:6.1f} upd/s | floor {floor_simple:6.1f} "
+            print(f"obs {obs:3d} {row['replay']:11s}: {ups:6.1f} upd/s (whole run {ups_mean:5.1f}) "
+                  f"| matmul {rate:4.1f} GFLOP/s, load {load:.1f} | floor {floor_simple:6.1f} "
                   f"(matmul rate) {floor_shapes:6.1f} (per-shape) -> {100 * ups / floor_simple:4.0f} % "
                   f"/ {100 * ups / floor_shapes:4.0f} % | " + " ".join(
                       f"{k} {v:.2f}" for k, v in phases.items()) + " ms", flush=True)
