@@ -29,9 +29,9 @@ Windows end early (k < n) at a done (termination: no bootstrap; truncation: boot
 at the last step before a quad fails (bootstrap from its last working observation:
 failures are exogenous, the critic learns the value of a working quad), and at the end
 of the batch: there the window bootstraps from the last available next observation with
-gamma^k, k actually taken. That target is an unbiased (shorter) k-step return, so
-nothing is dropped or biased; only the effective n varies for the last n−1 steps of a
-batch. (The alternative, MultiStepTransform inside the buffer, would store whole
+gamma^k, k actually taken. That is a valid k-step Bellman target (same fixed point),
+so no transition is dropped; only the effective n is smaller for the last n−1 steps of
+a batch. (The alternative, MultiStepTransform inside the buffer, would store whole
 trajectories per world and sample per agent later; not needed here.)
 
 Transitions are kept only where the quad is still alive after the step
