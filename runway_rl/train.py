@@ -106,7 +106,8 @@ def build_components(cfg: DictConfig, run_dir: Path, resume: bool = False) -> Co
                                 prioritized=r.prioritized, alpha=r.alpha, beta=r.beta_start,
                                 eps=r.eps, storage=r.storage,
                                 scratch_dir=str(run_dir / "replay_scratch")
-                                if r.storage == "memmap" else None)
+                                if r.storage == "memmap" else None,
+                                clear_scratch=resume)  # a killed run's scratch is stale
     parts = Components(env_cfg, device, actor, learner, explore, replay,
                        TransitionBuilder(gamma=a.gamma, n_steps=a.n_steps),
                        dict(updates=0, frames=0, transitions=0, episodes=0, batches=0,
