@@ -5,7 +5,7 @@ defaults:
   - env: indoor
   - algo: d4pg
   - collector: local
-  - replay: prioritized
+  - replay: uniform     # the authors' code default (replay=prioritized for PER)
   - logger: default
   - eval: default
   - _self_

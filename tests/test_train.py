@@ -50,7 +50,7 @@ def _children_of(pid: int) -> list[int]:
 
 def test_cli_trains_checkpoints_and_resumes(tmp_path):
     run = tmp_path / "run"
-    res = _cli(run, "logger.wandb.enabled=true")
+    res = _cli(run, "logger.wandb.enabled=true", "replay=prioritized")
     assert res.returncode == 0, res.stderr[-3000:]
     for name in ("config.yaml", "policy.pt", "eval.json", "learning_curve.csv",
                  "checkpoints/latest/COMPLETE", "checkpoints/latest/state.pt"):
