@@ -93,9 +93,9 @@ def build_components(cfg: DictConfig, run_dir: Path, resume: bool = False) -> Co
     a, r = cfg.algo, cfg.replay
     proto = RunwayInspectionEnv(env_cfg, batch_size=1)
     actor = make_actor(proto.obs_dim, proto.agent_action_spec, hidden=tuple(a.hidden),
-                       activation=a.activation)
+                       activation=a.activation, final_init=a.final_init)
     critic = make_critic(proto.obs_dim, 2, n_atoms=a.n_atoms, hidden=tuple(a.hidden),
-                         activation=a.activation)
+                         activation=a.activation, final_init=a.final_init)
     v_min, v_max = support_bounds(cfg, env_cfg)
     learner = D4PGLearner(actor, critic, v_min=v_min, v_max=v_max, n_atoms=a.n_atoms,
                           lr_actor=a.lr_actor, lr_critic=a.lr_critic,

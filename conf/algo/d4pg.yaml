@@ -2,6 +2,7 @@
 name: d4pg
 hidden: [400, 300]
 activation: relu
+final_init: 0.003    # output layers ~ U(+-0.003) as in DDPG; null: PyTorch default (saturated the actor)
 n_atoms: 51
 v_min: null        # null: -v_margin
 v_max: null        # null: number of tiles

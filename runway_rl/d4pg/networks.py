@@ -66,8 +66,21 @@ def _check_sizes(obs_dim: int, hidden: Sequence[int], min_layers: int) -> tuple[
     return hidden
 
 
+def init_final_layer(layer: nn.Linear, bound: float | None) -> None:
+    """DDPG-paper initialisation of an output layer: weights and bias ~ U(−bound, bound).
+
+    Keeps the initial actions near 0 and the critic's initial dZ/da small, so that the
+    actor does not run into tanh saturation (a corner action for every state, with a
+    vanishing gradient) before the critic has learnt anything. ``None``: PyTorch default.
+    """
+    if bound:
+        nn.init.uniform_(layer.weight, -bound, bound)
+        if layer.bias is not None:
+            nn.init.uniform_(layer.bias, -bound, bound)
+
+
 def make_actor(obs_dim: int, action_spec: Bounded, hidden: Sequence[int] = (400, 300),
-               activation: str = "relu") -> TensorDictSequential:
+               activation: str = "relu", final_init: float | None = 3e-3) -> TensorDictSequential:
     """Deterministic policy: MLP(obs_dim -> hidden -> A), tanh scaled to the spec's bounds.
 
     ``action_spec`` is the unbatched per-agent spec (``env.agent_action_spec``, shape (A,),
@@ -82,6 +95,7 @@ def make_actor(obs_dim: int, action_spec: Bounded, hidden: Sequence[int] = (400,
                          f"{tuple(action_spec.shape)}; use env.agent_action_spec")
     mlp = MLP(in_features=obs_dim, out_features=action_spec.shape[-1], num_cells=hidden,
               activation_class=activation_class(activation), device=action_spec.device)
+    init_final_layer([m for m in mlp.modules() if isinstance(m, nn.Linear)][-1], final_init)
     # the MLP writes the pre-activation to the action key, TanhModule squashes it in place
     return TensorDictSequential(
         TensorOutModule(mlp, in_keys=[OBS_KEY], out_keys=[ACTION_KEY]),
@@ -99,7 +113,8 @@ class ActionJoinCritic(nn.Module):
     """
 
     def __init__(self, obs_dim: int, action_dim: int, n_atoms: int = 51,
-                 hidden: Sequence[int] = (400, 300), activation: str = "relu"):
+                 hidden: Sequence[int] = (400, 300), activation: str = "relu",
+                 final_init: float | None = 3e-3):
         super().__init__()
         hidden = _check_sizes(obs_dim, hidden, 2)
         if not isinstance(action_dim, int) or action_dim < 1:
@@ -114,6 +129,7 @@ class ActionJoinCritic(nn.Module):
         self.join_action = nn.Linear(action_dim, hidden[-1], bias=False)
         self.join_act = act()
         self.head = nn.Linear(hidden[-1], n_atoms)
+        init_final_layer(self.head, final_init)
 
     def forward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """observation [..., O], action [..., A] -> logits [..., n_atoms]."""
@@ -122,7 +138,8 @@ class ActionJoinCritic(nn.Module):
 
 
 def make_critic(obs_dim: int, action_dim: int, n_atoms: int = 51,
-                hidden: Sequence[int] = (400, 300), activation: str = "relu") -> TensorOutModule:
+                hidden: Sequence[int] = (400, 300), activation: str = "relu",
+                final_init: float | None = 3e-3) -> TensorOutModule:
     """Distributional critic Z(s, a): logits over ``n_atoms`` return atoms."""
-    body = ActionJoinCritic(obs_dim, action_dim, n_atoms, hidden, activation)
+    body = ActionJoinCritic(obs_dim, action_dim, n_atoms, hidden, activation, final_init)
     return TensorOutModule(body, in_keys=[OBS_KEY, ACTION_KEY], out_keys=[LOGITS_KEY])

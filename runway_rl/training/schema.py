@@ -22,6 +22,7 @@ class AlgoConfig:
     name: str = "d4pg"
     hidden: list[int] = field(default_factory=lambda: [400, 300])
     activation: str = "relu"
+    final_init: Optional[float] = 3e-3  # output layers ~ U(±final_init) (DDPG paper); null: default
     n_atoms: int = 51
     v_min: Optional[float] = None  # None: -v_margin
     v_max: Optional[float] = None  # None: number of tiles of the area
