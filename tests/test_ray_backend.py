@@ -57,7 +57,22 @@ def test_two_ray_workers_train_indoor1q(tmp_path, monkeypatch):
     assert not _ray_processes(), "the local Ray cluster outlived the run"
 
 
-def test_killed_ray_worker_stops_with_a_checkpoint(tmp_path, monkeypatch):
+def test_killed_ray_worker_stops_with_a_checkpoint(tmp_path):
+    """Run in a fresh process (a second Ray cluster in one process can hang in TorchRL's
+    weight-sync setup), with a deadline so that a hang fails instead of blocking CI."""
+    import os
+    import sys
+
+    res = subprocess.run([sys.executable, __file__, str(tmp_path)], capture_output=True,
+                         text=True, timeout=300, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-3000:]
+    assert "KILL-SCENARIO-OK" in res.stdout
+    assert not _ray_processes(), "the local Ray cluster outlived the failure"
+
+
+def _kill_scenario(tmp_path: Path) -> None:
+    import ray as ray_mod
+
     import runway_rl.train as train_mod
 
     seen = {}
@@ -67,20 +82,30 @@ def test_killed_ray_worker_stops_with_a_checkpoint(tmp_path, monkeypatch):
         seen["collector"] = col = real(*args, **kwargs)
         return col
 
-    monkeypatch.setattr(train_mod, "make_collector", spy)
+    train_mod.make_collector = spy
     cfg, run = _cfg(tmp_path, "k", "trainer.max_updates=1000")
     parts = train_mod.build_components(cfg, run)
     real_update = parts.learner.update
 
     def update(sample):
         if parts.counters["updates"] == 12 and not seen.get("killed"):
-            ray.kill(seen["collector"].remote_collectors[0], no_restart=True)
+            ray_mod.kill(seen["collector"].remote_collectors[0], no_restart=True)
             seen["killed"] = True
         return real_update(sample)
 
-    monkeypatch.setattr(parts.learner, "update", update)
-    with pytest.raises(train_mod.CollectorFailure, match=f"resume={run}"):
+    parts.learner.update = update
+    try:
         train_mod.train(cfg, run, parts=parts)
+    except train_mod.CollectorFailure as err:
+        assert f"resume={run}" in str(err)
+    else:
+        raise AssertionError("the run went on after its Ray worker was killed")
     state = load_checkpoint(run, replay=parts.replay)
     assert state["counters"]["updates"] >= 12 and state["counters"]["replay_size"] > 0
-    assert not _ray_processes(), "the local Ray cluster outlived the failure"
+    print("KILL-SCENARIO-OK")
+
+
+if __name__ == "__main__":
+    import sys
+
+    _kill_scenario(Path(sys.argv[1]))
