@@ -223,6 +223,7 @@ def test_dead_worker_stops_cleanly_with_a_checkpoint(tmp_path, monkeypatch):
     def update(sample):
         if parts.counters["updates"] == 12 and seen["procs"][0].is_alive():
             os.kill(seen["procs"][0].pid, signal.SIGKILL)
+            seen["procs"][0].join(timeout=10)  # the death is seen before the next weight push
         return real_update(sample)
 
     monkeypatch.setattr(parts.learner, "update", update)
