@@ -15,6 +15,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from runway_rl.plots.smoothing import ema  # noqa: E402
+from runway_rl.plots.save import save_figure  # noqa: E402
 from runway_rl.training.artifacts import read_curve  # noqa: E402
 
 PANELS = (("mean_return", "evaluation return (per quad)"),
@@ -47,9 +48,4 @@ def plot_learning_curves(curves: dict[str, list[Path]], out: Path, weight: float
             ax.set_xlabel(f"training {x_key}")
     axes[0].legend(fontsize=8)
     fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    paths = [out.with_suffix(".png"), out.with_suffix(".pdf")]
-    for p in paths:
-        fig.savefig(p, dpi=130)
-    plt.close(fig)
-    return paths
+    return save_figure(fig, out)

@@ -12,6 +12,7 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
 from runway_rl.plots.record import Flight  # noqa: E402
+from runway_rl.plots.save import save_figure  # noqa: E402
 
 
 def draw_flight(ax, flight: Flight, world: int = 0, upto: int | None = None) -> None:
@@ -68,9 +69,4 @@ def plot_trajectory(flight: Flight, out: Path, title: str, world: int = 0) -> li
     sm.set_clim(0, float(finite.max()) if finite.numel() else 1.0)
     fig.colorbar(sm, ax=ax, label="inspected at (s)", fraction=0.03)
     fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    paths = [out.with_suffix(".png"), out.with_suffix(".pdf")]
-    for p in paths:
-        fig.savefig(p, dpi=130)
-    plt.close(fig)
-    return paths
+    return save_figure(fig, out)
