@@ -25,9 +25,10 @@ reset worlds' rows (TorchRL copies the input's rows of the other worlds into the
 or call ``reset(td, select_reset_only=True)`` for random starts.
 
 Speed (hand-written, TorchRL has no batched geometry): the hot path avoids
-``torch.where`` / ``masked_fill`` (slow CPU kernels) in favour of float arithmetic, and
-keeps the tile state tile-major [S_L, S_W, B] with positions mirrored as [2, Q, B], so
-that the [S_L, S_W, Q, B] touch test broadcasts along the contiguous world dimension.
+``torch.where`` / ``masked_fill`` (slow CPU kernels) in favour of float arithmetic and
+mirrors positions as [2, Q, B] so that the tile test (``inspection.py``) broadcasts along
+the contiguous world dimension; the state lives in ``state.WorldState``.
+benchmarks/env_throughput.py measures it (results in benchmarks/RESULTS.md).
 """
 
 from __future__ import annotations
