@@ -43,6 +43,23 @@ def _cli(run_dir: Path, *overrides, timeout=300) -> subprocess.CompletedProcess:
                           timeout=timeout)
 
 
+@pytest.fixture
+def collector_procs(monkeypatch) -> dict:
+    """Records the worker processes of every collector ``train`` builds: {"procs": [...]}."""
+    import runway_rl.train as train_mod
+
+    seen: dict = {}
+    real = train_mod.make_collector
+
+    def spy(*args, **kwargs):
+        col = real(*args, **kwargs)
+        seen["procs"] = list(col.procs)
+        return col
+
+    monkeypatch.setattr(train_mod, "make_collector", spy)
+    return seen
+
+
 def _children_of(pid: int) -> list[int]:
     out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
     return [int(p) for p in out.split()]
@@ -162,21 +179,13 @@ def test_sigkill_then_resume_loses_at_most_one_interval(tmp_path):
     assert load_checkpoint(run)["counters"]["updates"] == killed_at + 10
 
 
-def test_collector_is_shut_down_on_exception(tmp_path, monkeypatch):
+def test_collector_is_shut_down_on_exception(tmp_path, monkeypatch, collector_procs):
     import runway_rl.train as train_mod
 
-    seen = {}
-    real = train_mod.make_collector
-
-    def spy(*args, **kwargs):
-        col = real(*args, **kwargs)
-        seen["procs"] = list(col.procs)
-        return col
-
+    seen = collector_procs
     def boom(*args, **kwargs):
         raise RuntimeError("learner exploded")
 
-    monkeypatch.setattr(train_mod, "make_collector", spy)
     cfg = _compose()
     cfg, run, _ = prepare_run(cfg, run_dir=tmp_path / "e")
     parts = train_mod.build_components(cfg, run, resume=False)
@@ -203,18 +212,10 @@ def test_cuda_request_without_cuda_is_an_error(tmp_path):
         train(cfg, run)
 
 
-def test_dead_worker_stops_cleanly_with_a_checkpoint(tmp_path, monkeypatch):
+def test_dead_worker_stops_cleanly_with_a_checkpoint(tmp_path, monkeypatch, collector_procs):
     import runway_rl.train as train_mod
 
-    seen = {}
-    real = train_mod.make_collector
-
-    def spy(*args, **kwargs):
-        col = real(*args, **kwargs)
-        seen["procs"] = list(col.procs)
-        return col
-
-    monkeypatch.setattr(train_mod, "make_collector", spy)
+    seen = collector_procs
     cfg = _compose("trainer.max_updates=1000")
     cfg, run, _ = prepare_run(cfg, run_dir=tmp_path / "w")
     parts = train_mod.build_components(cfg, run, resume=False)
