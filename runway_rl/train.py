@@ -4,6 +4,8 @@ The loop, top to bottom: collect a batch with K worker processes → n-step per-
 transitions → replay → gradient updates (D4PG, shared actor and critic) → push weights
 to the workers → evaluate in the dynamics env every ``eval.every_updates`` → log →
 checkpoint every ``trainer.checkpoint_every``. ``resume=RUN_DIR`` continues a killed run.
+With ``eval.select=best`` the exported policy is the best periodic evaluation's
+(``training/best_policy.py``); eval.json also holds the last weights' results.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from __future__ import annotations
 import logging
 import math
 import random
+import signal
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,10 +29,12 @@ from runway_rl.d4pg import (D4PGLearner, GaussianExploration, TransitionBuilder,
 from runway_rl.envs import RunwayConfig, RunwayInspectionEnv
 from runway_rl.evaluation.harness import evaluate
 from runway_rl.training import artifacts, schema  # noqa: F401  (schema registers base_train)
+from runway_rl.training.best_policy import BestPolicy
 from runway_rl.training.checkpoint import load_checkpoint, rng_state, save_checkpoint, set_rng_state
 from runway_rl.training.collector import (dead_workers, default_workers, make_collector,
                                           shutdown_collector)
 from runway_rl.training.devices import resolve_device
+from runway_rl.training.interrupt import GracefulStop, StopRequested, workers_ignore_sigint
 from runway_rl.training.loggers import RunLogger
 from runway_rl.training.resume import prepare_run
 from runway_rl.training.validate import eval_failure, support_bounds, validate_config
@@ -39,10 +44,11 @@ CONF_DIR = str(Path(__file__).resolve().parents[1] / "conf")  # the repo's conf/
 
 
 def run_evaluation(actor, env_cfg: RunwayConfig, cfg: DictConfig, n_worlds: int,
-                   dynamics: str | None = None, failure="cfg") -> dict:
-    """Deterministic evaluation of ``actor`` on the fixed seeded worlds of ``cfg.eval``."""
+                   dynamics: str | None = None, failure="cfg", seed: int | None = None) -> dict:
+    """Deterministic evaluation of ``actor`` on fixed seeded worlds (default ``eval.seed``)."""
     failure = eval_failure(cfg, env_cfg) if failure == "cfg" else failure
-    return evaluate(env_cfg, actor, n_worlds=n_worlds, seed=cfg.eval.seed,
+    return evaluate(env_cfg, actor, n_worlds=n_worlds,
+                    seed=cfg.eval.seed if seed is None else seed,
                     dynamics=dynamics or cfg.eval.dynamics, failure=failure)
 
 
@@ -134,6 +140,7 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False,
     envs = cfg.collector.envs_per_worker
     explore.set_episode(_noise_episodes(counters["episodes"], workers * envs, a.noise_episodes))
     logger = RunLogger(cfg, run_dir, cfg.name, resume_id=wandb_id)
+    best = BestPolicy(run_dir)
     t = cfg.trainer
 
     def checkpoint() -> None:
@@ -152,35 +159,45 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False,
                                f"resume={run_dir}") from err
 
     def evaluate_now() -> dict:
-        stats = run_evaluation(actor, env_cfg, cfg, cfg.eval.n_worlds)
+        n, seed, u = cfg.eval.n_worlds, cfg.eval.curve_seed, counters["updates"]
+        stats = run_evaluation(actor, env_cfg, cfg, n, seed=seed)
         row = {k: counters[k] for k in ("updates", "frames", "episodes", "wall_s")}
         row.update({k: v for k, v in stats.items() if isinstance(v, (int, float))})
+        best.offer(actor, stats, u, "online", env_cfg, a.hidden, a.activation)
         if cfg.eval.target_policy:  # the Polyak-averaged actor, for comparison
             with target_actor_of(learner, actor):
-                tgt = run_evaluation(actor, env_cfg, cfg, cfg.eval.n_worlds)
+                tgt = run_evaluation(actor, env_cfg, cfg, n, seed=seed)
+                best.offer(actor, tgt, u, "target", env_cfg, a.hidden, a.activation)
             row.update({f"target_{k}": tgt[k] for k in ("success_rate", "solve_time_mean",
                                                          "mean_return")})
         curve.append(row)
         logger.log({f"eval/{k}": v for k, v in row.items() if k not in counters}, counters["updates"])
         return stats
 
-    collector = make_collector(
-        env_cfg, explore, workers=workers, envs_per_worker=envs,
-        frames_per_batch=cfg.collector.frames_per_batch,
-        threads_per_worker=cfg.collector.threads_per_worker, sync=cfg.collector.sync,
-        seed=cfg.seed + 7919 * counters["batches"], backend=cfg.collector.backend,
-        ray=OmegaConf.to_container(cfg.collector.ray),
-        init_random_frames=0 if resume else cfg.collector.init_random_frames)
-    if cfg.collector.backend == "ray":  # remote actors start with the learner's weights
-        collector.update_policy_weights_(explore)
+    stop = GracefulStop().__enter__()  # Ctrl-C / SIGTERM: finish the update, checkpoint, exit
+    try:
+        with workers_ignore_sigint():  # the learner, not the terminal, stops the workers
+            collector = make_collector(
+                env_cfg, explore, workers=workers, envs_per_worker=envs,
+                frames_per_batch=cfg.collector.frames_per_batch,
+                threads_per_worker=cfg.collector.threads_per_worker, sync=cfg.collector.sync,
+                seed=cfg.seed + 7919 * counters["batches"], backend=cfg.collector.backend,
+                ray=OmegaConf.to_container(cfg.collector.ray),
+                init_random_frames=0 if resume else cfg.collector.init_random_frames)
+    except BaseException:
+        stop.__exit__()
+        raise
     bar = tqdm(total=t.max_updates, initial=counters["updates"], disable=not t.progress,
                desc=cfg.name, unit="upd", dynamic_ncols=True)
-    last_eval = evaluate_now() if counters["updates"] == 0 and not curve else {}
     start, wall0, u0 = time.perf_counter(), counters["wall_s"], counters["updates"]
     metrics = {}
     try:
+        if cfg.collector.backend == "ray":  # remote actors start with the learner's weights
+            collector.update_policy_weights_(explore)
+        last_eval = evaluate_now() if counters["updates"] == 0 and not curve else {}
+        start = time.perf_counter()  # the first evaluation is not training time
         batches = iter(collector)
-        while True:
+        while not stop.requested:
             try:
                 batch = next(batches)
             except StopIteration:
@@ -199,7 +216,10 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False,
                 credit += trans.numel() * t.updates_per_frame
             n_updates = min(int(credit), t.max_updates - counters["updates"])
             credit -= n_updates
-            for _ in range(n_updates):
+            for done in range(n_updates):
+                if stop.requested:  # keep the credit of the updates not done: exact resume
+                    credit += n_updates - done
+                    break
                 set_beta(replay, r.beta_start + (r.beta_end - r.beta_start)
                          * counters["updates"] / t.max_updates)
                 sample = replay.sample().to(device)
@@ -242,10 +262,23 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False,
     finally:
         shutdown_collector(collector)
         bar.close()
+        stop.__exit__()
     counters["wall_s"] = wall0 + time.perf_counter() - start
     checkpoint()
-    result = {"name": cfg.name, "counters": dict(counters), "results": final_evaluation(
-        actor, env_cfg, cfg)}
+    if stop.requested:
+        logger.close()
+        log.warning("stopped by %s at %d updates; checkpoint in %s/checkpoints/latest — "
+                    "continue with resume=%s", signal.Signals(stop.requested).name,
+                    counters["updates"], run_dir, run_dir)
+        raise StopRequested(stop.exit_code)
+    result = {"name": cfg.name, "counters": dict(counters)}
+    if cfg.eval.select == "best" and best.info is not None:
+        result["final_weights_results"] = final_evaluation(actor, env_cfg, cfg)
+        best.load_into(actor)  # the checkpoint above keeps the last weights for a resume
+        result["selected"] = {"policy": "best", **best.info}
+    else:
+        result["selected"] = {"policy": "final", "updates": counters["updates"]}
+    result["results"] = final_evaluation(actor, env_cfg, cfg)
     artifacts.save_policy(run_dir / artifacts.POLICY_FILE, actor, env_cfg, a.hidden, a.activation)
     artifacts.write_json(run_dir / "eval.json", result)
     artifacts.write_curve(run_dir / "learning_curve.csv", curve)

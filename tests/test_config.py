@@ -81,6 +81,7 @@ def test_wrong_type_is_named():
     ("env.n_agents=0", "env: RunwayConfig.n_agents"),
     ("eval.failure=[3,20.0]", "eval.failure"),
     ("device=tpu", "device"),
+    ("eval.select=last", "eval.select"),
     ("algo.v_max=-1.0", "algo.v_max"),
 ])
 def test_bad_values_fail_naming_the_key(override, key):

@@ -236,3 +236,51 @@ def test_dead_worker_stops_cleanly_with_a_checkpoint(tmp_path, monkeypatch, coll
     for p in seen["procs"]:
         p.join(timeout=10)
         assert not p.is_alive()
+
+
+def _group_alive(pgid: int) -> list[int]:
+    out = subprocess.run(["pgrep", "-g", str(pgid)], capture_output=True, text=True).stdout
+    return [int(p) for p in out.split()]
+
+
+@pytest.mark.parametrize("sig, code, to_group", [(signal.SIGINT, 130, True),
+                                                 (signal.SIGTERM, 143, False)])
+def test_ctrl_c_and_sigterm_checkpoint_stop_workers_and_resume(tmp_path, sig, code, to_group):
+    """A terminal's Ctrl-C reaches the whole process group; SIGTERM (SLURM) the learner."""
+    run = tmp_path / "i"
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "WANDB_MODE": "offline"}
+    cmd = [sys.executable, "-m", "runway_rl.train", *TINY, f"hydra.run.dir={run}",
+           "trainer.max_updates=100000", "trainer.checkpoint_every=100000",
+           "eval.every_updates=100000"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        deadline = time.time() + 180
+        rows = run / "csv" / "indoor1q" / "scalars" / "train" / "frames.csv"
+        while time.time() < deadline:  # logged every 5 updates: training is under way
+            if rows.exists() and len(rows.read_text().splitlines()) >= 3:
+                break
+            time.sleep(0.3)
+        else:
+            pytest.fail("training did not start within 180 s")
+        (os.killpg if to_group else os.kill)(proc.pid, sig)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == code, err[-3000:]
+    log = (run / "train.log").read_text()  # Hydra's job log
+    assert f"stopped by {sig.name}" in log and f"resume={run}" in log, log[-2000:]
+    assert not (run / "eval.json").exists()  # no final evaluation of an interrupted run
+    deadline = time.time() + 15
+    while _group_alive(proc.pid) and time.time() < deadline:
+        time.sleep(0.2)
+    left = {p: Path(f"/proc/{p}/cmdline").read_bytes().replace(b"\0", b" ")[:200]
+            for p in _group_alive(proc.pid) if Path(f"/proc/{p}/cmdline").exists()}
+    assert not left, f"processes outlived the interrupt: {left}"
+    stopped_at = load_checkpoint(run)["counters"]["updates"]
+    assert stopped_at >= 10
+    res = _cli(run / "ignored", f"resume={run}", f"trainer.max_updates={stopped_at + 10}")
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert load_checkpoint(run)["counters"]["updates"] == stopped_at + 10

@@ -18,7 +18,7 @@ import torch
 from runway_rl.envs import RunwayConfig
 
 POLICY_FILE = "policy.pt"
-ARTEFACTS = ("policy.pt", "config.yaml", "eval.json", "learning_curve.csv")
+ARTEFACTS = ("policy.pt", "config.yaml", "eval.json", "learning_curve.csv", "best.json")
 
 
 def save_policy(path: Path, actor, env_cfg: RunwayConfig, hidden, activation: str) -> None:

@@ -93,6 +93,8 @@ class EvalConfig:
     failure: Optional[Any] = "train"  # "train" (as in training) | null | [agent, time_s]
     final_n_worlds: int = 256
     target_policy: bool = True  # also evaluate the target (Polyak-averaged) actor
+    curve_seed: int = 777  # worlds of the periodic evaluation (curves, best-policy selection)
+    select: str = "best"  # exported policy: "best" periodic evaluation or "final" weights
 
 
 @dataclass

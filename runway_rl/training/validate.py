@@ -78,6 +78,7 @@ def validate_config(cfg: DictConfig) -> RunwayConfig:
           "and eval.final_n_worlds must be >= 1", (e.n_worlds, e.final_n_worlds))
     _need(e.dynamics in ("kinematics", "dynamics"), "eval.dynamics",
           "must be 'kinematics' or 'dynamics'", e.dynamics)
+    _need(e.select in ("best", "final"), "eval.select", "must be 'best' or 'final'", e.select)
     eval_failure(cfg, env)  # validates eval.failure
 
     _need(t.max_updates >= 1, "trainer.max_updates", "must be >= 1", t.max_updates)

@@ -1,0 +1,71 @@
+"""Ctrl-C and SIGTERM (e.g. a SLURM pre-emption) stop a training run cleanly.
+
+The first SIGINT/SIGTERM only sets a flag: the loop finishes the gradient update it is
+in, writes a checkpoint, shuts the collector down and exits with 130 (SIGINT) or 143
+(SIGTERM). A second signal raises ``KeyboardInterrupt`` at once (the loop's
+``except KeyboardInterrupt`` still checkpoints). Raising inside TorchRL's collector code
+on the first signal is what this avoids: an exception in the middle of the collector's
+pipe/queue protocol left one run waiting on a queue forever (session 2).
+
+Worker processes are started with SIGINT ignored (``workers_ignore_sigint``), so a
+terminal's Ctrl-C, which reaches the whole process group, stops only the learner, which
+then shuts the workers down in order.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import signal
+import threading
+
+log = logging.getLogger("runway_rl.train")
+
+EXIT_CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
+
+
+class StopRequested(SystemExit):
+    """Raised after the checkpoint of an interrupted run; its code is the exit status."""
+
+
+class GracefulStop:
+    """Context: ``.requested`` becomes the signal number after the first SIGINT/SIGTERM."""
+
+    def __init__(self):
+        self.requested: int | None = None
+        self._previous: dict = {}
+
+    def _handle(self, signum, frame):  # noqa: ARG002 - signal handler signature
+        if self.requested is not None:
+            raise KeyboardInterrupt
+        self.requested = signum
+        log.warning("%s received: finishing the current update, then checkpoint and exit "
+                    "(send it again to stop at once)", signal.Signals(signum).name)
+
+    def __enter__(self) -> "GracefulStop":
+        if threading.current_thread() is threading.main_thread():
+            for sig in EXIT_CODES:
+                self._previous[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        self._previous.clear()
+
+    @property
+    def exit_code(self) -> int:
+        return EXIT_CODES.get(self.requested, 1)
+
+
+@contextlib.contextmanager
+def workers_ignore_sigint():
+    """Processes spawned inside inherit SIGINT = ignored (kept across exec)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)

@@ -1,0 +1,89 @@
+"""eval.select=best: the exported policy is the best periodic evaluation's, reported on
+the disjoint worlds of eval.seed, and the last weights' results are kept beside it."""
+
+from __future__ import annotations
+
+import json
+
+import torch
+from hydra import compose, initialize_config_dir
+
+from runway_rl.envs.config import preset
+from runway_rl.training.best_policy import BEST_JSON, BEST_POLICY, BestPolicy
+from runway_rl.training.resume import prepare_run
+from tests.test_train import CONF, TINY
+
+
+def _actor(value: float):
+    from runway_rl.d4pg import make_actor
+    from runway_rl.envs import RunwayInspectionEnv
+
+    env_cfg = preset("indoor", n_agents=1)
+    env = RunwayInspectionEnv(env_cfg, batch_size=1)
+    actor = make_actor(env.obs_dim, env.agent_action_spec, hidden=(8,))
+    with torch.no_grad():
+        for p in actor.parameters():
+            p.fill_(value)
+    return actor, env_cfg
+
+
+def test_only_a_better_score_replaces_the_best_and_it_survives_a_restart(tmp_path):
+    best = BestPolicy(tmp_path)
+    assert best.info is None and not best.load_into(_actor(0.0)[0])
+    a1, env_cfg = _actor(1.0)
+    assert best.offer(a1, {"success_rate": 0.5, "mean_return": 10.0}, 100, "online",
+                      env_cfg, (8,), "relu")
+    a2, _ = _actor(2.0)
+    # lower success loses even with a higher return; equal score does not replace
+    assert not best.offer(a2, {"success_rate": 0.4, "mean_return": 99.0}, 200, "online",
+                          env_cfg, (8,), "relu")
+    assert not best.offer(a2, {"success_rate": 0.5, "mean_return": 10.0}, 200, "online",
+                          env_cfg, (8,), "relu")
+    again = BestPolicy(tmp_path)  # e.g. after a resume
+    assert again.info["updates"] == 100 and again.best_score == (0.5, 10.0)
+    loaded, _ = _actor(0.0)
+    assert again.load_into(loaded)
+    assert all(torch.all(p == 1.0) for p in loaded.parameters())
+    # same success, higher return wins
+    assert again.offer(a2, {"success_rate": 0.5, "mean_return": 11.0}, 300, "target",
+                       env_cfg, (8,), "relu")
+    assert json.loads((tmp_path / BEST_JSON).read_text())["actor"] == "target"
+    assert not list(tmp_path.glob("*.tmp"))
+
+
+def test_select_best_exports_the_best_and_reports_on_other_worlds(tmp_path):
+    from runway_rl.train import run_evaluation, train
+    from runway_rl.training.artifacts import load_policy
+
+    with initialize_config_dir(config_dir=CONF, version_base=None):
+        cfg = compose(config_name="config", overrides=[*TINY, "eval.select=best"])
+    cfg, run, _ = prepare_run(cfg, run_dir=tmp_path / "run")
+    train(cfg, run)
+    doc = json.loads((run / "eval.json").read_text())
+    info = json.loads((run / BEST_JSON).read_text())
+    assert doc["selected"]["policy"] == "best" and doc["selected"]["updates"] == info["updates"]
+    assert info["updates"] in (0, 10, 20) and info["actor"] in ("online", "target")
+    assert set(doc["final_weights_results"]) == set(doc["results"])
+    best_blob = torch.load(run / BEST_POLICY, weights_only=False)
+    policy_blob = torch.load(run / "policy.pt", weights_only=False)
+    for k, v in best_blob["actor"].items():
+        assert torch.equal(v, policy_blob["actor"][k]), k
+    # the curve's rows are on the curve_seed worlds, the reported ones on eval.seed worlds
+    actor, env_cfg = load_policy(run)
+    rep = run_evaluation(actor, env_cfg, cfg, cfg.eval.final_n_worlds, "dynamics", None)
+    assert rep["mean_return"] == doc["results"]["dynamics"]["mean_return"]
+    sel = run_evaluation(actor, env_cfg, cfg, cfg.eval.n_worlds, seed=cfg.eval.curve_seed)
+    assert sel["success_rate"] == info["success_rate"]
+    assert sel["mean_return"] == info["mean_return"]
+
+
+def test_select_final_keeps_the_last_weights(tmp_path):
+    from runway_rl.train import train
+
+    with initialize_config_dir(config_dir=CONF, version_base=None):
+        cfg = compose(config_name="config", overrides=[*TINY, "eval.select=final"])
+    cfg, run, _ = prepare_run(cfg, run_dir=tmp_path / "run")
+    train(cfg, run)
+    doc = json.loads((run / "eval.json").read_text())
+    assert doc["selected"] == {"policy": "final", "updates": 20}
+    assert "final_weights_results" not in doc
