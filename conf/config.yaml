@@ -3,7 +3,7 @@
 defaults:
   - base_train          # typed schema (runway_rl/training/schema.py)
   - env: indoor
-  - algo: d4pg
+  - algo: d4pg_fast     # paper D4PG + critic lr 3e-4 and faster noise decay (algo=d4pg: paper as is)
   - collector: local
   - replay: uniform     # the authors' code default (replay=prioritized for PER)
   - logger: default

@@ -7,7 +7,7 @@
 defaults:
   - base_evaluate       # typed schema (runway_rl/evaluation/cli_config.py)
   - env: indoor
-  - algo: d4pg
+  - algo: d4pg_fast
   - collector: local
   - replay: prioritized
   - logger: default

@@ -34,14 +34,14 @@ algo:
   v_max: null
   v_margin: 0.0
   lr_actor: 0.0001
-  lr_critic: 0.0001
+  lr_critic: 0.0003
   gamma: 0.99
   n_steps: 5
   target_eps: 0.001
   batch_size: 256
   noise_scale: 0.3333333333333333
-  noise_decay: 0.99998
-  noise_episodes: per_world
+  noise_decay: 0.9997
+  noise_episodes: total
 collector:
   backend: local
   workers: -1
@@ -80,14 +80,14 @@ eval:
   final_n_worlds: 256
   target_policy: true
 trainer:
-  max_updates: 100000
+  max_updates: 150000
   updates_per_frame: 0.03125
   checkpoint_every: 5000
   learner_threads: 1
-  progress: true
+  progress: false
   max_frames: -1
 name: indoor1q
 seed: 0
 device: auto
 resume: null
-export: results/indoor1q
+export: null
