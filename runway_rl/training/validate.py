@@ -94,11 +94,18 @@ def validate_config(cfg: DictConfig) -> RunwayConfig:
 
 
 def support_bounds(cfg: DictConfig, env: RunwayConfig) -> tuple[float, float]:
-    """Critic support [v_min, v_max]: default [−v_margin, number of tiles]."""
+    """Critic support [v_min, v_max] of ``cfg.algo`` (d4pg.support_bounds: default
+    [−v_margin, number of tiles]); a bad value is a ConfigError naming algo.v_*."""
+    from runway_rl.d4pg.projection import support_bounds as bounds
+
     a = cfg.algo
-    v_min = -float(a.v_margin) if a.v_min is None else float(a.v_min)
-    v_max = float(env.n_tiles) if a.v_max is None else float(a.v_max)
-    return v_min, v_max
+    try:
+        return bounds(env.n_tiles, float(a.v_margin),
+                      None if a.v_min is None else float(a.v_min),
+                      None if a.v_max is None else float(a.v_max))
+    except ValueError as err:
+        key = "algo.v_margin" if "v_margin" in str(err) else "algo.v_max"
+        raise ConfigError(f"{key}: {err}") from None
 
 
 def eval_failure(cfg: DictConfig, env: RunwayConfig):
