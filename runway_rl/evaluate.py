@@ -59,9 +59,22 @@ def mode_key(mode: str, failure) -> str:
     return f"{mode}_failure_{failure[1]:g}s" + (f"_quad{failure[0]}" if failure[0] else "")
 
 
+def case_name(cfg: DictConfig) -> str:
+    """The experiment's name: a trained run's own (its config.yaml), else ``cfg.name``."""
+    src = cfg.checkpoint or cfg.run
+    if cfg.guidance == "learned" and src is not None:
+        path = Path(src)
+        for parent in (path, *path.parents[:2]):  # run dir, policy file, checkpoints/latest
+            conf = parent / "config.yaml"
+            if parent.is_dir() and conf.is_file():
+                return str(OmegaConf.load(conf).get("name") or cfg.name)
+    return cfg.name
+
+
 def run(cfg: DictConfig, out_dir: Path | None = None) -> dict:
     """Evaluate as configured; returns the JSON document written."""
     guidance, env_cfg = load_guidance(cfg)
+    name = case_name(cfg)
     if not isinstance(env_cfg, RunwayConfig):
         raise ValueError(f"expected a RunwayConfig, got {type(env_cfg).__name__}")
     raw = cfg.failure
@@ -85,12 +98,12 @@ def run(cfg: DictConfig, out_dir: Path | None = None) -> dict:
     doc = json.loads(doc_path.read_text()) if cfg.guidance == "learned" and doc_path.is_file() \
         else {}
     doc.setdefault("results", {}).update(results)
-    doc.update(name=cfg.name, guidance=cfg.guidance, n_worlds=cfg.n_worlds, seed=cfg.eval.seed,
+    doc.update(name=name, guidance=cfg.guidance, n_worlds=cfg.n_worlds, seed=cfg.eval.seed,
                env=env_cfg.to_dict())
     write_json(doc_path, doc)
-    zig = f"zigzag_{cfg.name}"
-    case = zig if cfg.guidance == "zigzag" and zig in TABLE1 else cfg.name
-    rows = [table_row(cfg.name, cfg.guidance, s, paper_times(case)) for s in results.values()]
+    zig = f"zigzag_{name}"
+    case = zig if cfg.guidance == "zigzag" and zig in TABLE1 else name
+    rows = [table_row(name, cfg.guidance, s, paper_times(case)) for s in results.values()]
     (out / "eval.md").write_text(markdown_table(rows))
     print(markdown_table(rows), end="")
     print(f"wrote {doc_path} and {out / 'eval.md'}")

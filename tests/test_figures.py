@@ -94,3 +94,8 @@ def test_evaluate_cli_reproduces_the_runs_eval_json(results, tmp_path):
     again = json.loads((tmp_path / "eval.json").read_text())["results"]
     for key in ("success_rate", "mean_return", "mean_distance", "tiles_left_mean"):
         assert again["dynamics_failure_20s"][key] == ev["dynamics_failure_20s"][key], key
+    # the case is the run's experiment, not the evaluate CLI's default name
+    assert json.loads((tmp_path / "eval.json").read_text())["name"] == "outdoor2q"
+    row = (tmp_path / "eval.md").read_text().splitlines()[2]
+    assert row.startswith("| outdoor2q | learned | dynamics | quad 0 at 20 s |")
+    assert "| 44.7 |" in row  # the paper's outdoor 2Q sim time, not indoor 1Q's 14.0
