@@ -51,15 +51,22 @@ def test_only_a_better_score_replaces_the_best_and_it_survives_a_restart(tmp_pat
     assert not list(tmp_path.glob("*.tmp"))
 
 
-def test_select_best_exports_the_best_and_reports_on_other_worlds(tmp_path):
-    from runway_rl.train import run_evaluation, train
-    from runway_rl.training.artifacts import load_policy
+def _train_tiny(tmp_path, select: str):
+    """A tiny training run with ``eval.select=select``: (config, run dir, its eval.json)."""
+    from runway_rl.train import train
 
     with initialize_config_dir(config_dir=CONF, version_base=None):
-        cfg = compose(config_name="config", overrides=[*TINY, "eval.select=best"])
+        cfg = compose(config_name="config", overrides=[*TINY, f"eval.select={select}"])
     cfg, run, _ = prepare_run(cfg, run_dir=tmp_path / "run")
     train(cfg, run)
-    doc = json.loads((run / "eval.json").read_text())
+    return cfg, run, json.loads((run / "eval.json").read_text())
+
+
+def test_select_best_exports_the_best_and_reports_on_other_worlds(tmp_path):
+    from runway_rl.train import run_evaluation
+    from runway_rl.training.artifacts import load_policy
+
+    cfg, run, doc = _train_tiny(tmp_path, "best")
     info = json.loads((run / BEST_JSON).read_text())
     assert doc["selected"]["policy"] == "best" and doc["selected"]["updates"] == info["updates"]
     assert info["updates"] in (0, 10, 20) and info["actor"] in ("online", "target")
@@ -78,12 +85,6 @@ def test_select_best_exports_the_best_and_reports_on_other_worlds(tmp_path):
 
 
 def test_select_final_keeps_the_last_weights(tmp_path):
-    from runway_rl.train import train
-
-    with initialize_config_dir(config_dir=CONF, version_base=None):
-        cfg = compose(config_name="config", overrides=[*TINY, "eval.select=final"])
-    cfg, run, _ = prepare_run(cfg, run_dir=tmp_path / "run")
-    train(cfg, run)
-    doc = json.loads((run / "eval.json").read_text())
+    _, _, doc = _train_tiny(tmp_path, "final")
     assert doc["selected"] == {"policy": "final", "updates": 20}
     assert "final_weights_results" not in doc
