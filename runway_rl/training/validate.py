@@ -49,8 +49,7 @@ def validate_config(cfg: DictConfig) -> RunwayConfig:
     _need(0.0 < a.noise_decay <= 1.0, "algo.noise_decay", "must lie in (0, 1]", a.noise_decay)
     _need(a.noise_episodes in ("per_world", "total"), "algo.noise_episodes",
           "must be 'per_world' or 'total'", a.noise_episodes)
-    v_min, v_max = support_bounds(cfg, env)
-    _need(v_max > v_min, "algo.v_max", f"must exceed v_min={v_min}", v_max)
+    support_bounds(cfg, env)  # raises a ConfigError naming algo.v_* for an empty support
 
     _need(c.backend in BACKENDS, "collector.backend", f"must be one of {BACKENDS}", c.backend)
     _need(c.workers == -1 or c.workers >= 1, "collector.workers", "must be -1 (auto) or >= 1",
