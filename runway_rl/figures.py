@@ -4,7 +4,7 @@
 
 Writes under ``--out``: ``learning_curves.{png,pdf}`` (all trained results, one line
 per seed: ``results/NAME`` or ``results/NAME/seed*``), ``trajectory_<NAME>.{png,pdf}``
-for each trained policy (and ``_failure20s`` for multi-quad ones), and
+for each trained policy (and ``_failure<T>s``, quad 0 failing mid-flight, for multi-quad ones), and
 ``trajectory_baseline_<guidance>_<case>`` for the planner and the zigzag.
 """
 
@@ -46,13 +46,23 @@ def trajectory_figures(name: str, run: Path, out: Path) -> list[Path]:
     actor, env_cfg = load_policy(run)
     env_cfg = env_cfg.replace(dynamics="dynamics")
     start = initial_positions(env_cfg, 1, SEED)
-    paths = plot_trajectory(record_flight(env_cfg, actor, start), out / f"trajectory_{name}",
-                            f"{name} (learned, dynamics)")
+    nominal = record_flight(env_cfg, actor, start)
+    paths = plot_trajectory(nominal, out / f"trajectory_{name}", f"{name} (learned, dynamics)")
     if env_cfg.n_agents > 1:
-        fl = record_flight(env_cfg, actor, start, failure_at(env_cfg, 20.0))
-        paths += plot_trajectory(fl, out / f"trajectory_{name}_failure20s",
-                                 f"{name} (learned), quad 0 fails at 20 s")
+        t_fail = failure_time(float(nominal.done_time[0]), env_cfg.dt)
+        fl = record_flight(env_cfg, actor, start, failure_at(env_cfg, t_fail))
+        paths += plot_trajectory(fl, out / f"trajectory_{name}_failure{t_fail:g}s",
+                                 f"{name} (learned), quad 0 fails at {t_fail:g} s")
     return paths
+
+
+def failure_time(nominal_solve_s: float, dt: float, paper_s: float = 20.0) -> float:
+    """When quad 0 fails in a trajectory figure, s: the paper's 20 s, or — when the
+    failure-free flight ends before ~1.5x that — 40 % of its solve time (a multiple of
+    ``dt``), so the figure always shows a failure mid-flight."""
+    if nominal_solve_s != nominal_solve_s or nominal_solve_s > 1.5 * paper_s:  # NaN: unsolved
+        return paper_s
+    return max(dt, round(0.4 * nominal_solve_s / dt) * dt)
 
 
 def baseline_figures(out: Path) -> list[Path]:

@@ -99,3 +99,13 @@ def test_evaluate_cli_reproduces_the_runs_eval_json(results, tmp_path):
     row = (tmp_path / "eval.md").read_text().splitlines()[2]
     assert row.startswith("| outdoor2q | learned | dynamics | quad 0 at 20 s |")
     assert "| 44.7 |" in row  # the paper's outdoor 2Q sim time, not indoor 1Q's 14.0
+
+
+def test_failure_figure_time_falls_inside_the_flight():
+    from runway_rl.figures import failure_time
+
+    assert failure_time(float("nan"), 0.2) == 20.0  # unsolved: the paper's 20 s
+    assert failure_time(45.0, 0.2) == 20.0  # long outdoor flight: the paper's 20 s
+    t = failure_time(16.0, 0.2)  # indoor flight solved in 16 s: a failure at 20 s never happens
+    assert t == pytest.approx(6.4) and t < 16.0
+    assert failure_time(0.1, 0.2) == 0.2  # never before the first step

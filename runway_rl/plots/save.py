@@ -12,6 +12,6 @@ def save_figure(fig, out: Path, dpi: int = 130) -> list[Path]:
     out.parent.mkdir(parents=True, exist_ok=True)
     paths = [out.with_suffix(".png"), out.with_suffix(".pdf")]
     for p in paths:
-        fig.savefig(p, dpi=dpi)
+        fig.savefig(p, dpi=dpi, bbox_inches="tight")
     plt.close(fig)
     return paths

@@ -56,10 +56,11 @@ def draw_flight(ax, flight: Flight, world: int = 0, upto: int | None = None) -> 
 
 
 def plot_trajectory(flight: Flight, out: Path, title: str, world: int = 0) -> list[Path]:
-    env = flight.env
-    aspect = (env.cfg.width + 1) / (env.cfg.length + 1)
-    fig, ax = plt.subplots(figsize=(9, max(2.8, 9 * aspect * 1.6)))
+    fig, ax = plt.subplots(figsize=(9, 4))
     draw_flight(ax, flight, world)
+    # size the figure to the drawn extent (equal aspect), so no band of white is left around it
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    fig.set_size_inches(9, min(12.0, max(2.8, 7.5 * (y1 - y0) / (x1 - x0) + 1.2)))
     done = flight.done_time[world]
     ax.set_title(f"{title} — " + (f"solved in {float(done):.1f} s" if not done.isnan()
                                   else "not solved"))
