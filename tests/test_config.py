@@ -3,11 +3,13 @@
 from pathlib import Path
 
 import pytest
+import torch
 from hydra import compose, initialize_config_dir
 from hydra.errors import ConfigCompositionException
 from omegaconf.errors import ConfigKeyError, ValidationError
 
 import runway_rl.training.schema  # noqa: F401  (registers the typed schema)
+from runway_rl.d4pg.networks import LOGITS_KEY
 from runway_rl.envs import RunwayInspectionEnv
 from runway_rl.training.validate import ConfigError, support_bounds, validate_config
 
@@ -36,6 +38,46 @@ def test_experiment_composes_and_builds_env(name):
     assert td["agents", "observation"].shape == (2, env_cfg.n_agents, env.obs_dim)
     v_min, v_max = support_bounds(cfg, env_cfg)
     assert v_max == env.n_tiles and v_min <= 0
+
+
+@pytest.mark.parametrize("name", EXPERIMENTS)
+def test_experiment_builds_its_networks(name, tmp_path):
+    """The training's own builder: actor and critic fit the experiment's observation."""
+    from runway_rl.train import build_components
+
+    cfg = _compose(f"+experiment={name}", "replay.capacity=1000", "logger.wandb.enabled=false")
+    parts = build_components(cfg, tmp_path)
+    td = RunwayInspectionEnv(parts.env_cfg, batch_size=3, seed=0).reset()
+    out = parts.actor(td)
+    action = out["agents", "action"]
+    assert action.shape == (3, parts.env_cfg.n_agents, 2)
+    assert torch.isfinite(action).all() and (action.abs() <= parts.env_cfg.accel_max).all()
+    loss = parts.learner.loss
+    with loss.critic_network_params.to_module(loss.critic_network):
+        logits = loss.critic_network(out)[LOGITS_KEY]
+    assert logits.shape == (3, parts.env_cfg.n_agents, cfg.algo.n_atoms)
+
+
+# grid (larger area), swarm (obs grows with Q), shape (mask), delay + history, off-area penalty
+SMOKE = ["grid9x", "swarm5", "shape_l", "delay", "outdoor2qep"]
+
+
+@pytest.mark.parametrize("name", SMOKE)
+def test_one_update_smoke_run(name, tmp_path):
+    from runway_rl.train import train
+    from runway_rl.training.resume import prepare_run
+
+    cfg = _compose(
+        f"+experiment={name}", "collector.workers=1", "collector.envs_per_worker=4",
+        "collector.frames_per_batch=16", "replay.warmup=16", "replay.capacity=1000",
+        "algo.batch_size=8", "algo.hidden=[16,16]", "algo.n_atoms=11", "trainer.max_updates=1",
+        "trainer.updates_per_frame=1.0", "trainer.checkpoint_every=1", "eval.every_updates=1",
+        "eval.n_worlds=2", "eval.final_n_worlds=2", "logger.wandb.enabled=false",
+        "trainer.progress=false", "env.max_steps=8")
+    cfg, run, _ = prepare_run(cfg, run_dir=tmp_path / "run")
+    out = train(cfg, run)
+    assert out["counters"]["updates"] == 1
+    assert (run / "checkpoints" / "latest").is_dir() and (run / "eval.json").is_file()
 
 
 def test_presets_follow_the_paper():
