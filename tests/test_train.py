@@ -12,7 +12,9 @@ from pathlib import Path
 
 import pytest
 import torch
+import yaml
 from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
 
 import runway_rl.training.schema  # noqa: F401
 from runway_rl.training.checkpoint import CheckpointError, load_checkpoint
@@ -92,6 +94,17 @@ def test_cli_trains_checkpoints_and_resumes(tmp_path):
     assert c2["replay_size"] == min(5000, c1["replay_size"] + (c2["transitions"] - c1["transitions"]))
     updates = [row["updates"] for row in _curve(run)]
     assert updates == [0, 10, 20, 30]
+    # the run dir's config says what it trained with; the change is logged
+    saved = OmegaConf.load(run / "config.yaml")
+    assert saved.trainer.max_updates == 30 and saved.resume is None
+    (entry,) = yaml.safe_load((run / "resumes.yaml").read_text())
+    assert entry["updates"] == 20 and entry["changed"]["trainer.max_updates"] == [20, 30]
+    # a bad override on resume fails naming the key and leaves config.yaml as it was
+    before = (run / "config.yaml").read_text()
+    res = _cli(run / "ignored", f"resume={run}", "trainer.max_updates=-5")
+    assert res.returncode != 0 and "trainer.max_updates" in res.stderr
+    assert (run / "config.yaml").read_text() == before
+    assert len(yaml.safe_load((run / "resumes.yaml").read_text())) == 1
 
 
 def _curve(run: Path):

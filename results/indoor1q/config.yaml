@@ -79,8 +79,10 @@ eval:
   failure: train
   final_n_worlds: 256
   target_policy: true
+  select: best
+  curve_seed: 777
 trainer:
-  max_updates: 150000
+  max_updates: 100000
   updates_per_frame: 0.03125
   checkpoint_every: 5000
   learner_threads: 1
@@ -90,4 +92,4 @@ name: indoor1q
 seed: 0
 device: auto
 resume: null
-export: null
+export: results/indoor1q

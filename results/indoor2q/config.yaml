@@ -82,7 +82,7 @@ eval:
   curve_seed: 777
   select: best
 trainer:
-  max_updates: 100000
+  max_updates: 150000
   updates_per_frame: 0.03125
   checkpoint_every: 5000
   learner_threads: 1
@@ -92,4 +92,4 @@ name: indoor2q
 seed: 0
 device: auto
 resume: null
-export: null
+export: results/indoor2q

@@ -18,7 +18,8 @@ import torch
 from runway_rl.envs import RunwayConfig
 
 POLICY_FILE = "policy.pt"
-ARTEFACTS = ("policy.pt", "config.yaml", "eval.json", "learning_curve.csv", "best.json")
+ARTEFACTS = ("policy.pt", "config.yaml", "eval.json", "learning_curve.csv", "best.json",
+             "resumes.yaml")
 
 
 def save_policy(path: Path, actor, env_cfg: RunwayConfig, hidden, activation: str) -> None:

@@ -74,6 +74,18 @@ def find_checkpoint(path: str | Path) -> Path:
                           f"(expected {path}/checkpoints/latest/{MARKER})")
 
 
+def load_counters(path: str | Path) -> dict[str, Any]:
+    """The counters of the newest complete checkpoint, read from its marker (cheap: the
+    state and replay are not loaded); {} when the marker holds none."""
+    import ast
+
+    try:
+        found = ast.literal_eval((find_checkpoint(path) / MARKER).read_text())
+    except (ValueError, SyntaxError):
+        return {}
+    return found if isinstance(found, dict) else {}
+
+
 def load_checkpoint(path: str | Path, replay=None) -> dict[str, Any]:
     """Read a checkpoint (run dir or checkpoint dir); fills ``replay`` when given."""
     ckpt = find_checkpoint(path)
