@@ -31,8 +31,14 @@ figures: $(STAMP)
 table: $(STAMP)
 	$(BIN)/python -m runway_rl.table --results results --out figures
 
+# the trained fault-tolerant outdoor 2Q policy, quad 0 failing at 20 s (the planner when not trained)
+ANIM_RUN ?= results/outdoor2q
 animation: $(STAMP)
-	$(BIN)/python -m runway_rl.animate --out figures/flight_2q_failure.gif
+	if [ -f $(ANIM_RUN)/policy.pt ]; then \
+	  $(BIN)/python -m runway_rl.animate --run $(ANIM_RUN) --fail-at 20 --out figures/flight_2q_failure.gif; \
+	else \
+	  $(BIN)/python -m runway_rl.animate --guidance planner --out figures/flight_2q_failure.gif; \
+	fi
 
 lint: $(STAMP)
 	$(BIN)/ruff check runway_rl tests benchmarks

@@ -58,11 +58,11 @@ def trajectory_figures(name: str, run: Path, out: Path) -> list[Path]:
 
 def failure_time(nominal_solve_s: float, dt: float, paper_s: float = 20.0) -> float:
     """When quad 0 fails in a trajectory figure, s: the paper's 20 s, or — when the
-    failure-free flight ends before ~1.5x that — 40 % of its solve time (a multiple of
-    ``dt``), so the figure always shows a failure mid-flight."""
+    failure-free flight ends before ~1.5x that — 40 % of its solve time in whole seconds
+    (at least one step), so the figure always shows a failure mid-flight."""
     if nominal_solve_s != nominal_solve_s or nominal_solve_s > 1.5 * paper_s:  # NaN: unsolved
         return paper_s
-    return max(dt, round(0.4 * nominal_solve_s / dt) * dt)
+    return max(float(round(0.4 * nominal_solve_s)), dt)
 
 
 def baseline_figures(out: Path) -> list[Path]:

@@ -9,7 +9,7 @@ TABLE1 = {
     "zigzag_outdoor1q": ("outdoor zigzag 1Q", None, 88.8, 100),
     "outdoor2qn": ("outdoor 2QN (no failure)", 38.5, 56.5, 100),
     "outdoor2q": ("outdoor 2Q (failure-tolerant)", 44.7, 70.0, 100),
-    "outdoor2qf": ("outdoor 2QF (failure happens)", float("inf"), float("inf"), 0),
+    "outdoor2qf": ("outdoor 2QF (failure-intolerant)", float("inf"), float("inf"), 0),
     "grid4x": ("2Q 4x grid", 157.0, 248.0, 100),
     "grid9x": ("2Q 9x grid", 281.0, 528.0, 100),
     "shape_c": ("2Q C-shape", 27.6, 51.9, 100),

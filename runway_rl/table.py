@@ -3,7 +3,9 @@
 Reads ``results/*/eval.json`` (or run dirs) and writes ``table1.md`` and ``table1.csv``
 under ``--out``: for each trained case, success, mean solve time, speed and distance in
 kinematics and dynamics evaluation (and with quad 0 failing at 20 s for multi-quad
-cases), beside the paper's simulated time and the lower bound.
+cases), beside the paper's simulated time and the lower bound. Rows of the 2Q / 2QF models
+without a failure are set beside the paper's 2QN row (its 2Q / 2QF numbers are flights
+with a failure); the last column names the paper row.
 """
 
 from __future__ import annotations
@@ -20,7 +22,11 @@ MODES = (("kinematics", "kinematics"), ("dynamics", "dynamics"),
          ("dynamics_failure_random", "dynamics, random failures as in training"),
          ("dynamics_failure_20s", "dynamics, quad 0 fails at 20 s"))
 COLUMNS = ["case", "ours: mode", "success %", "time s", "speed m/s", "distance m",
-           "lower bound s", "paper sim time s", "paper exp time s", "paper exp success %"]
+           "lower bound s", "paper sim time s", "paper exp time s", "paper exp success %",
+           "paper row"]
+# the paper's 2Q / 2QF numbers are flights in which a quad fails: our rows of those models
+# without a failure are compared with the paper's failure-free 2QN row instead
+NO_FAILURE_REFERENCE = {"outdoor2q": "outdoor2qn", "outdoor2qf": "outdoor2qn"}
 
 
 def _f(x, nd=1):
@@ -32,15 +38,18 @@ def _f(x, nd=1):
 
 
 def rows_for(name: str, ev: dict) -> list[list[str]]:
-    case, sim, exp, exp_succ = TABLE1.get(name, (name, None, None, None))
+    case = TABLE1.get(name, (name,))[0]
     out = []
     for key, label in MODES:
         s = ev.get("results", {}).get(key)
         if s is None:
             continue
+        ref = name if "failure" in key else NO_FAILURE_REFERENCE.get(name, name)
+        ref_case, sim, exp, exp_succ = TABLE1.get(ref, (None, None, None, None))
         out.append([case, label, _f(100 * s["success_rate"], 0), _f(s.get("solve_time_mean")),
                     _f(s.get("mean_speed"), 2), _f(s.get("mean_distance")),
-                    _f(s.get("lower_bound_mean")), _f(sim), _f(exp), _f(exp_succ)])
+                    _f(s.get("lower_bound_mean")), _f(sim), _f(exp), _f(exp_succ),
+                    ref_case or "—"])
     return out
 
 

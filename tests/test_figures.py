@@ -58,7 +58,10 @@ def test_figures_and_table(results, tmp_path):
     modes = [r[1] for r in rows]
     assert modes == ["kinematics", "dynamics", "kinematics, random failures as in training",
                      "dynamics, random failures as in training", "dynamics, quad 0 fails at 20 s"]
-    assert all(r[0] == "outdoor 2Q (failure-tolerant)" and r[7] == "44.7" for r in rows)
+    assert all(r[0] == "outdoor 2Q (failure-tolerant)" for r in rows)
+    # failure-free rows against the paper's 2QN (38.5 s), failure rows against its 2Q (44.7 s)
+    assert [(r[7], r[10]) for r in rows] == [
+        ("38.5", "outdoor 2QN (no failure)")] * 2 + [("44.7", "outdoor 2Q (failure-tolerant)")] * 3
     md, cv = write_table(rows, tmp_path)
     assert md.read_text().count("\n") == 2 + len(rows)
 
@@ -107,5 +110,5 @@ def test_failure_figure_time_falls_inside_the_flight():
     assert failure_time(float("nan"), 0.2) == 20.0  # unsolved: the paper's 20 s
     assert failure_time(45.0, 0.2) == 20.0  # long outdoor flight: the paper's 20 s
     t = failure_time(16.0, 0.2)  # indoor flight solved in 16 s: a failure at 20 s never happens
-    assert t == pytest.approx(6.4) and t < 16.0
+    assert t == 6.0 and f"{t:g}" == "6"  # whole seconds: the file name has no extra dot
     assert failure_time(0.1, 0.2) == 0.2  # never before the first step
