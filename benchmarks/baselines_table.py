@@ -26,7 +26,7 @@ from runway_rl.evaluation import evaluate
 from runway_rl.evaluation.harness import run_episodes
 from runway_rl.evaluation.report import markdown_table, paper_times, table_row, write_json
 from runway_rl.guidance import make_guidance
-from runway_rl.paper import TABLE1
+from runway_rl.paper import paper_row
 from runway_rl.training.schema import EvalConfig
 
 # name: (preset, overrides, failure, paper case key)
@@ -55,8 +55,7 @@ def baselines(cases, modes, n_worlds: int, seed: int) -> tuple[list, dict]:
         base, kw, failure, key = CASES[case]
         cfg = preset(base, **kw)
         for g in GUIDANCES:
-            zig = f"zigzag_{key}"
-            paper = paper_times(zig if g == "zigzag" and zig in TABLE1 else key)
+            paper = paper_times(paper_row(key, g, failure=failure is not None))
             for mode in modes:
                 t0 = time.perf_counter()
                 s = evaluate(cfg, make_guidance(g, cfg), n_worlds=n_worlds, seed=seed,

@@ -25,7 +25,7 @@ from runway_rl.evaluation.cli_config import GUIDANCE_CHOICES
 from runway_rl.evaluation.harness import evaluate
 from runway_rl.evaluation.initial_conditions import parse_failure
 from runway_rl.evaluation.report import markdown_table, paper_times, table_row, write_json
-from runway_rl.paper import TABLE1
+from runway_rl.paper import paper_row
 
 log = logging.getLogger("runway_rl.evaluate")
 
@@ -101,9 +101,8 @@ def run(cfg: DictConfig, out_dir: Path | None = None) -> dict:
     doc.update(name=name, guidance=cfg.guidance, n_worlds=cfg.n_worlds, seed=cfg.eval.seed,
                env=env_cfg.to_dict())
     write_json(doc_path, doc)
-    zig = f"zigzag_{name}"
-    case = zig if cfg.guidance == "zigzag" and zig in TABLE1 else name
-    rows = [table_row(name, cfg.guidance, s, paper_times(case)) for s in results.values()]
+    paper = paper_times(paper_row(name, cfg.guidance, failure=failure is not None))
+    rows = [table_row(name, cfg.guidance, s, paper) for s in results.values()]
     (out / "eval.md").write_text(markdown_table(rows))
     print(markdown_table(rows), end="")
     print(f"wrote {doc_path} and {out / 'eval.md'}")

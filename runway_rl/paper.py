@@ -16,3 +16,16 @@ TABLE1 = {
     "shape_l": ("2Q L-shape", 25.6, 42.0, 100),
     "outdoor2qep": ("2QEP", 38.8, 47.7, 100),
 }
+
+# the paper's 2Q / 2QF numbers are flights in which a quad fails: without a failure the
+# same models compare with its failure-free 2QN row
+NO_FAILURE_ROW = {"outdoor2q": "outdoor2qn", "outdoor2qf": "outdoor2qn"}
+
+
+def paper_row(case: str, guidance: str = "learned", failure: bool = False) -> str:
+    """The TABLE1 key an evaluation of ``case`` by ``guidance`` (with or without a failure)
+    is set beside: the paper's zigzag row where it has one, the 2QN row for the 2Q / 2QF
+    models flown without a failure, else ``case`` itself (which may have no row)."""
+    if guidance == "zigzag" and f"zigzag_{case}" in TABLE1:
+        return f"zigzag_{case}"
+    return case if failure else NO_FAILURE_ROW.get(case, case)

@@ -15,7 +15,7 @@ import csv
 import json
 from pathlib import Path
 
-from runway_rl.paper import TABLE1
+from runway_rl.paper import TABLE1, paper_row
 
 MODES = (("kinematics", "kinematics"), ("dynamics", "dynamics"),
          ("kinematics_failure_random", "kinematics, random failures as in training"),
@@ -24,9 +24,6 @@ MODES = (("kinematics", "kinematics"), ("dynamics", "dynamics"),
 COLUMNS = ["case", "ours: mode", "success %", "time s", "speed m/s", "distance m",
            "lower bound s", "paper sim time s", "paper exp time s", "paper exp success %",
            "paper row"]
-# the paper's 2Q / 2QF numbers are flights in which a quad fails: our rows of those models
-# without a failure are compared with the paper's failure-free 2QN row instead
-NO_FAILURE_REFERENCE = {"outdoor2q": "outdoor2qn", "outdoor2qf": "outdoor2qn"}
 
 
 def _f(x, nd=1):
@@ -44,8 +41,8 @@ def rows_for(name: str, ev: dict) -> list[list[str]]:
         s = ev.get("results", {}).get(key)
         if s is None:
             continue
-        ref = name if "failure" in key else NO_FAILURE_REFERENCE.get(name, name)
-        ref_case, sim, exp, exp_succ = TABLE1.get(ref, (None, None, None, None))
+        ref_case, sim, exp, exp_succ = TABLE1.get(paper_row(name, failure="failure" in key),
+                                                  (None, None, None, None))
         out.append([case, label, _f(100 * s["success_rate"], 0), _f(s.get("solve_time_mean")),
                     _f(s.get("mean_speed"), 2), _f(s.get("mean_distance")),
                     _f(s.get("lower_bound_mean")), _f(sim), _f(exp), _f(exp_succ),

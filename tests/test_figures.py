@@ -112,3 +112,14 @@ def test_failure_figure_time_falls_inside_the_flight():
     t = failure_time(16.0, 0.2)  # indoor flight solved in 16 s: a failure at 20 s never happens
     assert t == 6.0 and f"{t:g}" == "6"  # whole seconds: the file name has no extra dot
     assert failure_time(0.1, 0.2) == 0.2  # never before the first step
+
+
+def test_paper_row_follows_guidance_and_failure():
+    from runway_rl.paper import paper_row
+
+    assert paper_row("outdoor1q", "zigzag") == "zigzag_outdoor1q"  # the paper flew its zigzag
+    assert paper_row("outdoor2q", "zigzag", failure=True) == "outdoor2q"  # no zigzag row there
+    assert paper_row("outdoor2q") == paper_row("outdoor2qf") == "outdoor2qn"
+    assert paper_row("outdoor2q", failure=True) == "outdoor2q"
+    assert paper_row("outdoor2qf", "learned", failure=True) == "outdoor2qf"
+    assert paper_row("indoor1q", "planner") == "indoor1q"

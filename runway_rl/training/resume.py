@@ -18,7 +18,7 @@ from pathlib import Path
 import yaml
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from runway_rl.training.checkpoint import CheckpointError, find_checkpoint
+from runway_rl.training.checkpoint import CheckpointError, find_checkpoint, load_counters
 
 CONFIG_FILE = "config.yaml"
 RESUMES_FILE = "resumes.yaml"
@@ -75,7 +75,7 @@ def prepare_run(cfg: DictConfig, overrides: list[str] | None = None,
 
 
 def _flat(cfg) -> dict:
-    return {k: v for k, v in _walk(OmegaConf.to_container(cfg, resolve=True))}
+    return dict(_walk(OmegaConf.to_container(cfg, resolve=True)))
 
 
 def _walk(node, prefix=""):
@@ -90,13 +90,11 @@ def _changes(saved: DictConfig, merged: DictConfig) -> dict:
     """{dotted key: [saved value, new value]} for every key the resume changes."""
     old, new = _flat(saved), _flat(merged)
     return {k: [old.get(k), v] for k, v in new.items()
-            if k not in ("resume",) and old.get(k) != v}
+            if k != "resume" and old.get(k) != v}
 
 
 def _record_resume(run_dir: Path, merged: DictConfig, changed: dict) -> None:
     """Write the new config.yaml atomically and log the change in resumes.yaml."""
-    from runway_rl.training.checkpoint import load_counters
-
     to_save = merged.copy()
     with open_dict(to_save):
         to_save.resume = None
