@@ -19,6 +19,10 @@ from runway_rl.d4pg import (
 from runway_rl.envs import RunwayInspectionEnv, preset
 
 MAX_STEPS = 30  # 6 s
+# collector batches of 160 frames, 12 updates each once the replay holds 500 transitions.
+# Measured on seeds 0-5 (evaluation success at 300 / 400 / 500 batches): 0.53-1.0 /
+# 0.91-1.0 / 0.97-1.0, so at 500 the bar of 0.8 holds with a margin whatever the seed.
+ITERATIONS = 500
 
 
 def task(batch_size, seed):
@@ -70,11 +74,11 @@ def test_d4pg_learns_to_inspect_a_two_by_two_area():
                     sample = replay.sample()
                     learner.update(sample)
                     replay.update_tensordict_priority(sample)
-            if i == 300:
+            if i == ITERATIONS:
                 break
     finally:
         collector.shutdown()
     success, tiles = evaluate(actor)
     assert before[0] == 0.0 and before[1] < 2.0  # the untrained policy does not solve it
-    assert success >= 0.8, (success, tiles)  # seeds 0-4: 0.6-1.0 on our CPU, seed 0: 1.0
+    assert success >= 0.8, (success, tiles)  # seeds 0-5 at 500 batches: 0.97-1.0
     assert tiles >= 3.75, (success, tiles)  # of 4 (the untrained policy: 1.3)

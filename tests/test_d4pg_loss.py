@@ -87,21 +87,27 @@ def test_bootstrapped_target_uses_target_networks_and_discount():
 
 
 def test_actor_gradient_reaches_only_the_actor_and_climbs_the_critic():
+    """The actor loss's gradient reaches every actor weight and no critic weight, and it
+    is the true gradient: a step along it changes the loss by step·|g|² to first order.
+    Checked in float64 so that the change (~1e-6) is far above the resolution."""
     _actor, _critic, loss = make_loss()
+    loss = loss.double()
     g = torch.Generator().manual_seed(2)
-    td = bandit_batch(128, g, torch.zeros(128, 1))
+    td = bandit_batch(128, g, torch.zeros(128, 1)).double()
     loss.loss_actor(td).backward()
     assert all(p.grad is None for p in loss.critic_network_params.values(True, True))
-    grads = [p.grad for p in loss.actor_network_params.values(True, True) if p.requires_grad]
-    assert len(grads) == 6  # 3 linear layers (TanhModule's bounds are buffers)
-    assert all(gr is not None for gr in grads) and sum(float(gr.abs().sum()) for gr in grads) > 0
-    # a small step along −grad raises the critic's value of the actor's actions
-    before = -float(loss.loss_actor(td).detach())
+    params = [p for p in loss.actor_network_params.values(True, True) if p.requires_grad]
+    assert params and all(p.grad is not None and p.grad.abs().sum() > 0 for p in params)
+    before = float(loss.loss_actor(td).detach())
+    sq_norm = sum(float(p.grad.pow(2).sum()) for p in params)
+    step = 1e-3 / max(sq_norm, 1e-12) ** 0.5  # a parameter move of norm 1e-3
     with torch.no_grad():
-        for p in loss.actor_network_params.values(True, True):
-            if p.grad is not None:
-                p.sub_(1e-2 * p.grad)
-    assert -float(loss.loss_actor(td).detach()) > before
+        for p in params:
+            p.sub_(step * p.grad)
+    after = float(loss.loss_actor(td).detach())
+    # the critic's value of the actor's actions rises by about step·|g|²
+    assert before - after == pytest.approx(step * sq_norm, rel=0.1)
+    assert before - after > 1e3 * torch.finfo(torch.float64).eps * abs(before)
 
 
 def test_td_error_and_importance_weights():

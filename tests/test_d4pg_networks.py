@@ -36,32 +36,31 @@ def test_actor_scales_tanh_to_asymmetric_bounds():
     torch.testing.assert_close(actor(td)["agents", "action"], torch.tensor([[3.0, 0.0]] * 5))
 
 
-def test_critic_layout_follows_config_and_action_joins_at_second_layer():
-    critic = make_critic(42, 2)
-    body = critic.module
-    assert body.state_net[0].weight.shape == (400, 42)  # state only in the first layer
-    assert body.join_state.weight.shape == (300, 400)
-    assert body.join_action.weight.shape == (300, 2)
-    assert body.head.weight.shape == (51, 300)
-    custom = make_critic(10, 3, n_atoms=21, hidden=(32, 16, 8), activation="tanh").module
-    assert [m.weight.shape[0] for m in custom.state_net if hasattr(m, "weight")] == [32, 16]
-    assert custom.join_state.weight.shape == (8, 16) and custom.head.weight.shape == (21, 8)
-    assert isinstance(custom.join_act, torch.nn.Tanh)
-    td = TensorDict({"agents": {"observation": torch.randn(4, 6, 10),
-                                "action": torch.randn(4, 6, 3)}}, [4])
-    assert make_critic(10, 3, n_atoms=21, hidden=(32, 16, 8))(td)["agents", "q_logits"].shape \
-        == (4, 6, 21)
+def _linear_shapes(module) -> list[tuple[int, int]]:
+    return [(m.in_features, m.out_features) for m in module.modules()
+            if isinstance(m, torch.nn.Linear)]
 
 
-def test_action_only_enters_after_the_state_layers():
+@pytest.mark.parametrize("obs, act, atoms, hidden", [(42, 2, 51, (400, 300)),
+                                                     (10, 3, 21, (32, 16, 8))])
+def test_critic_takes_the_state_first_and_the_action_at_the_last_hidden_layer(
+        obs, act, atoms, hidden):
+    """Paper Appendix A: state -> hidden[0] -> ... -> hidden[-2]; the action joins the
+    last hidden layer (hidden[-1]); a linear head gives the atoms' logits."""
+    shapes = sorted(_linear_shapes(make_critic(obs, act, n_atoms=atoms, hidden=hidden)))
+    chain = [obs, *hidden]
+    expected = sorted([*zip(chain[:-1], chain[1:]), (act, hidden[-1]), (hidden[-1], atoms)])
+    assert shapes == expected
+
+
+def test_critic_value_depends_on_the_action_on_any_batch():
     torch.manual_seed(1)
-    body = make_critic(6, 2, hidden=(16, 8)).module
-    obs = torch.randn(3, 6)
-    a1, a2 = torch.randn(3, 2), torch.randn(3, 2)
-    feats = body.state_net(obs)
-    h1 = body.join_state(feats) + body.join_action(a1)
-    torch.testing.assert_close(body(obs, a1), body.head(torch.relu(h1)))
-    assert not torch.allclose(body(obs, a1), body(obs, a2))
+    critic = make_critic(10, 3, n_atoms=21, hidden=(32, 16, 8))
+    obs = torch.randn(4, 6, 10)
+    out = [critic(TensorDict({"agents": {"observation": obs, "action": a}}, [4]))
+           ["agents", "q_logits"] for a in (torch.zeros(4, 6, 3), torch.ones(4, 6, 3))]
+    assert out[0].shape == (4, 6, 21)
+    assert not torch.allclose(out[0], out[1])
 
 
 @pytest.mark.parametrize("call, match", [

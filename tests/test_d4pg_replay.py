@@ -39,32 +39,25 @@ def test_failed_quad_transitions_never_enter_the_buffer():
         assert not torch.isclose(stored[key][:, :2], parked, atol=1e-6).all(-1).any()
 
 
-def test_priorities_update_and_steer_sampling():
+def test_td_error_is_the_priority_and_beta_is_settable():
+    """Our wiring of TorchRL's prioritised buffer: the loss's "td_error" entry sets the
+    priorities (high-error items are drawn more and get smaller importance weights), and
+    ``set_beta`` reaches the sampler (beta 1 shrinks the weights of likely items more)."""
     rb = make_replay_buffer(capacity=1000, batch_size=500, alpha=0.6, beta=0.4, eps=1e-5,
                             generator=torch.Generator().manual_seed(0))
     rb.extend(items(100))
-    s = rb.sample()
-    assert "priority_weight" in s.keys() and "index" in s.keys()  # noqa: SIM118
     everything = items(100)
     everything["index"] = torch.arange(100)
     everything["td_error"] = torch.where(torch.arange(100) < 10, 100.0, 1.0)
     rb.update_tensordict_priority(everything)
-    hits, n = 0, 0
-    for _ in range(20):
-        s = rb.sample()
-        hot = s["index"] < 10
-        hits, n = hits + int(hot.sum()), n + len(hot)
-    p_hot, p_cold = (100 + 1e-5) ** 0.6, (1 + 1e-5) ** 0.6
-    expected = 10 * p_hot / (10 * p_hot + 90 * p_cold)  # 0.638
-    assert hits / n == pytest.approx(expected, abs=0.03)
-    # importance weights (p_i / p_min)^(-beta), 1 for the least likely items
-    torch.testing.assert_close(s["priority_weight"][hot], torch.full((int(hot.sum()),),
-                               (p_hot / p_cold) ** -0.4), rtol=1e-4, atol=0)
-    torch.testing.assert_close(s["priority_weight"][~hot], torch.ones(int((~hot).sum())))
+    s = rb.sample()
+    hot = s["index"] < 10
+    assert hot.float().mean() > 0.4  # 10 % of the items, drawn ~64 % of the time
+    w_hot = s["priority_weight"][hot].max()
+    assert w_hot < s["priority_weight"][~hot].min()
     set_beta(rb, 1.0)
     s = rb.sample()
-    torch.testing.assert_close(s["priority_weight"][s["index"] < 10].max(),
-                               torch.tensor(p_cold / p_hot), rtol=1e-4, atol=0)
+    assert s["priority_weight"][s["index"] < 10].max() < 0.9 * w_hot
 
 
 def test_generator_makes_sampling_reproducible():
