@@ -39,7 +39,8 @@ def parse(argv=None) -> argparse.Namespace:
     p.add_argument("--backends", nargs="+", default=["inproc", "local", "ray"],
                    choices=["inproc", "local", "ray"])
     p.add_argument("--workers", type=int, nargs="+", default=[1, 2])
-    p.add_argument("--env", default="indoor", help="env preset (indoor, outdoor, grid4x, ...)")
+    p.add_argument("--env", default="indoor",
+                   help="env preset (conf/env: indoor, outdoor) or experiment (grid4x, ...)")
     p.add_argument("--agents", type=int, default=1)
     p.add_argument("--envs-per-worker", type=int, default=64)
     p.add_argument("--frames", type=int, default=2048, help="world-steps per worker batch")

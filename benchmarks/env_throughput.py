@@ -25,7 +25,7 @@ import os
 import platform
 import time
 
-GRIDS = {"8x4": "outdoor", "24x12": "grid9x"}
+GRIDS = {"8x4": "outdoor", "24x12": "grid9x"}  # conf/env or conf/experiment names
 
 
 def parse() -> argparse.Namespace:
@@ -53,7 +53,8 @@ def time_config(grid: str, q: int, b: int, modes: list[str], budget: float,
 
     from runway_rl.envs import RunwayInspectionEnv, preset
 
-    cfg = preset(GRIDS[grid], n_agents=q, delay_steps=3, dynamics="kinematics")
+    cfg = preset(GRIDS[grid], n_agents=q, delay_steps=3, dynamics="kinematics",
+                 failure_prob=0.0)
     env = RunwayInspectionEnv(cfg, batch_size=b, seed=0)
     gen = torch.Generator().manual_seed(0)
     pool = [(torch.rand(b, q, 2, generator=gen) * 2 - 1) * cfg.accel_max for _ in range(8)]

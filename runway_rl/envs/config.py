@@ -1,4 +1,4 @@
-"""Configuration of the runway inspection task (SI units) and the paper's presets.
+"""Configuration of the runway inspection task (SI units); presets come from ``conf/env/``.
 
 `RunwayConfig(**cfg.env)` builds from the Hydra ``env`` node. Every field is
 validated in ``__post_init__``; a bad value raises ``ValueError`` naming the field.
@@ -8,8 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 SHAPES = ("rect", "C", "L")
@@ -113,30 +112,15 @@ class RunwayConfig:
         return dataclasses.asdict(self)
 
 
-def _outdoor(**kw: Any) -> RunwayConfig:
-    base = {"length": 124.0, "width": 12.5, "tiles_long": 8, "tiles_wide": 4, "accel_max": 2.5,
-                "vel_max": 5.0, "max_steps": 500, "proximity_c2": 4.3, "park_offset": 10.0}
-    base.update(kw)
-    return RunwayConfig(**base)
-
-
-PRESETS: dict[str, Any] = {
-    "indoor": lambda **kw: RunwayConfig(**kw),
-    "outdoor": _outdoor,
-    "grid4x": lambda **kw: _outdoor(**{"tiles_long": 16, "tiles_wide": 8, "max_steps": 1000, **kw}),
-    "grid9x": lambda **kw: _outdoor(**{"tiles_long": 24, "tiles_wide": 12, "max_steps": 1500, **kw}),
-}
-
-
 def preset(name: str, **overrides: Any) -> RunwayConfig:
-    """A paper preset ("indoor", "outdoor", "grid4x", "grid9x") with optional overrides."""
-    if name not in PRESETS:
-        raise ValueError(f"unknown preset {name!r}; known presets: {sorted(PRESETS)}")
-    return PRESETS[name](**overrides)
+    """The env-level defaults of ``conf/env/NAME.yaml`` ("indoor", "outdoor"), or an
+    experiment's env (``conf/experiment/NAME.yaml``, e.g. "grid9x"), with field overrides.
+
+    Read from the Hydra config (``runway_rl.experiments``): the numbers live only there.
+    """
+    from runway_rl.experiments import env_preset
+
+    return env_preset(name, **overrides)
 
 
-def as_mask_list(mask: Sequence[Sequence[Any]]) -> list[list[bool]]:
-    return [[bool(v) for v in row] for row in mask]
-
-
-__all__ = ["DYNAMICS", "PRESETS", "SHAPES", "RunwayConfig", "field", "preset"]
+__all__ = ["DYNAMICS", "SHAPES", "RunwayConfig", "preset"]
