@@ -48,6 +48,7 @@ from runway_rl.envs.inspection import inspect_tiles
 from runway_rl.envs.observation import build_observation, cyclic_others, observation_size
 from runway_rl.envs.reward import agent_reward_t
 from runway_rl.envs.state import WorldState, transposed
+from runway_rl.envs.worlds import sample_failures, sample_starts, start_half_extent
 
 
 class RunwayInspectionEnv(EnvBase):
@@ -74,7 +75,7 @@ class RunwayInspectionEnv(EnvBase):
         self.others = cyclic_others(q, device=dev)
         self._undone_init = (~self.mask).to(dtype)  # [S_L, S_W]: tiles outside count as done
         half = torch.tensor([cfg.length / 2, cfg.width / 2], dtype=dtype, device=dev)
-        self.init_half_extent = 2 * cfg.init_extent * half  # ±init_extent·(L, W)
+        self.init_half_extent = start_half_extent(cfg, dtype, dev)  # ±init_extent·(L, W)
         self.park = -(half + cfg.park_offset)  # m, where failed quads are parked
         # positions are scaled by the larger of the start box and the park point
         self.p_scale = torch.maximum(self.init_half_extent, self.park.abs())
@@ -138,21 +139,6 @@ class RunwayInspectionEnv(EnvBase):
         return seed
 
     # ------------------------------------------------------------------ reset
-    def _sample_failures(self, n: int) -> torch.Tensor:
-        """Failure steps [n, Q] int64: with prob failure_prob one random quad (Q > 1)
-        fails at a step uniform in [0, failure_window / dt)."""
-        c, q = self.cfg, self.n_agents
-        out = torch.full((n, q), -1, dtype=torch.int64, device=self.device)
-        window = max(1, round(c.failure_window / c.dt))
-        if q < 2 or c.failure_prob <= 0:
-            return out
-        u = torch.rand(n, generator=self._rng, device=self.device)
-        who = torch.randint(0, q, (n,), generator=self._rng, device=self.device)
-        when = torch.randint(0, window, (n,), generator=self._rng, device=self.device)
-        fails = u < c.failure_prob
-        out[torch.arange(n, device=self.device), who] = torch.where(fails, when, -1)
-        return out
-
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         b, q = self.n_worlds, self.n_agents
         if tensordict is not None and "_reset" in tensordict:
@@ -162,9 +148,8 @@ class RunwayInspectionEnv(EnvBase):
         # random starts are drawn for the restarted worlds only
         rows = None if bool(mask.all()) else mask.nonzero().squeeze(-1)
         n = b if rows is None else rows.numel()
-        pos = (torch.rand(n, q, 2, generator=self._rng, device=self.device, dtype=self._dtype)
-               * 2 - 1) * self.init_half_extent
-        fail = self._sample_failures(n)
+        pos = sample_starts(self.cfg, n, self._rng, self._dtype, self.device)
+        fail = sample_failures(self.cfg, n, self._rng, self.device)
         if rows is not None:
             pos = self._s.pos.index_put((rows,), pos)
             fail = self._s.fail_step.index_put((rows,), fail)

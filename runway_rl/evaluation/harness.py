@@ -16,7 +16,7 @@ import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from runway_rl.envs.config import DYNAMICS, RunwayConfig
+from runway_rl.envs.config import RunwayConfig
 from runway_rl.envs.runway_env import RunwayInspectionEnv
 from runway_rl.evaluation.episode_stats import EpisodeStats, summarize
 from runway_rl.evaluation.initial_conditions import failure_steps, initial_positions, parse_failure
@@ -26,13 +26,11 @@ from runway_rl.guidance.base import Guidance
 
 def evaluation_config(env_cfg: RunwayConfig, dynamics: str | None = None,
                       max_steps: int | None = None) -> RunwayConfig:
-    """env_cfg with the evaluation overrides applied (and checked)."""
+    """env_cfg with the evaluation overrides applied (checked by RunwayConfig)."""
     if not isinstance(env_cfg, RunwayConfig):
         raise ValueError(f"env_cfg must be a RunwayConfig, got {type(env_cfg).__name__}")
     changes: dict[str, Any] = {}
     if dynamics is not None:
-        if dynamics not in DYNAMICS:
-            raise ValueError(f"dynamics must be one of {DYNAMICS}, got {dynamics!r}")
         changes["dynamics"] = dynamics
     if max_steps is not None:
         changes["max_steps"] = max_steps

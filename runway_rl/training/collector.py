@@ -31,6 +31,23 @@ def dead_workers(collector) -> list[str]:
             for p in getattr(collector, "procs", []) if not p.is_alive()]
 
 
+def check_collector(backend: str, workers: int, envs_per_worker: int, frames_per_batch: int,
+                    threads_per_worker: int = 1) -> None:
+    """ValueError naming the ``collector.*`` key of a bad collector setting (workers
+    already resolved, or -1 for cores − 1)."""
+    def need(ok: bool, key: str, what: str, value) -> None:
+        if not ok:
+            raise ValueError(f"collector.{key} {what} (got {value!r})")
+
+    need(backend in BACKENDS, "backend", f"must be one of {BACKENDS}", backend)
+    need(workers == -1 or workers >= 1, "workers", "must be -1 (auto) or >= 1", workers)
+    need(envs_per_worker >= 1, "envs_per_worker", "must be >= 1", envs_per_worker)
+    need(frames_per_batch >= envs_per_worker and frames_per_batch % envs_per_worker == 0,
+         "frames_per_batch", f"must be a positive multiple of envs_per_worker "
+         f"({envs_per_worker})", frames_per_batch)
+    need(threads_per_worker >= 1, "threads_per_worker", "must be >= 1", threads_per_worker)
+
+
 def make_env(env_cfg: dict, batch_size: int, seed: int | None = None,
              device: str | None = None) -> RunwayInspectionEnv:
     """Module-level env factory (worker processes are spawned: it must be picklable)."""
@@ -57,11 +74,7 @@ def make_collector(env_cfg: RunwayConfig, policy, *, workers: int, envs_per_work
 
     ``frames_per_batch`` counts world-steps per worker batch (TorchRL's frames: B·T).
     """
-    if backend not in BACKENDS:
-        raise ValueError(f"collector.backend={backend!r} is unknown (known: {BACKENDS})")
-    if frames_per_batch % envs_per_worker:
-        raise ValueError(f"collector.frames_per_batch ({frames_per_batch}) must be a multiple "
-                         f"of collector.envs_per_worker ({envs_per_worker})")
+    check_collector(backend, workers, envs_per_worker, frames_per_batch, threads_per_worker)
     cfg = env_cfg.to_dict()
     factories = [_EnvFactory(cfg, envs_per_worker, seed * 1000 + i, threads_per_worker)
                  for i in range(workers)]

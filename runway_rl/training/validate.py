@@ -8,8 +8,11 @@ from __future__ import annotations
 
 from omegaconf import DictConfig, OmegaConf
 
+from runway_rl.d4pg.networks import ACTIVATIONS
+from runway_rl.d4pg.replay import STORAGES
 from runway_rl.envs import RunwayConfig
-from runway_rl.training.collector import BACKENDS
+from runway_rl.envs.worlds import parse_failure
+from runway_rl.training.collector import check_collector
 
 
 class ConfigError(ValueError):
@@ -22,11 +25,14 @@ def _need(cond: bool, key: str, what: str, value) -> None:
 
 
 def env_config(cfg: DictConfig) -> RunwayConfig:
-    """Build the RunwayConfig of ``cfg.env``; its own checks name the field as env.<field>."""
+    """Build the RunwayConfig of ``cfg.env``; its own checks (the only ones on the env)
+    name the field, reported as env.<field>."""
     try:
         return RunwayConfig(**OmegaConf.to_container(cfg.env, resolve=True))
     except (ValueError, TypeError) as err:
-        raise ConfigError(f"env: {err}") from None
+        msg = str(err)
+        raise ConfigError(msg.replace("RunwayConfig.", "env.", 1) if msg.startswith(
+            "RunwayConfig.") else f"env: {msg}") from None
 
 
 def validate_config(cfg: DictConfig) -> RunwayConfig:
@@ -36,8 +42,8 @@ def validate_config(cfg: DictConfig) -> RunwayConfig:
     _need(a.name == "d4pg", "algo.name", "must be 'd4pg'", a.name)
     _need(len(a.hidden) >= 1 and all(h >= 1 for h in a.hidden), "algo.hidden",
           "must be a non-empty list of positive layer sizes", list(a.hidden))
-    _need(a.activation in ("relu", "tanh", "elu", "leaky_relu"), "algo.activation",
-          "must be relu, tanh, elu or leaky_relu", a.activation)
+    _need(a.activation in ACTIVATIONS, "algo.activation",
+          f"must be one of {sorted(ACTIVATIONS)}", a.activation)
     _need(a.n_atoms >= 2, "algo.n_atoms", "must be >= 2", a.n_atoms)
     _need(0.0 < a.gamma <= 1.0, "algo.gamma", "must lie in (0, 1]", a.gamma)
     _need(a.n_steps >= 1, "algo.n_steps", "must be >= 1", a.n_steps)
@@ -51,15 +57,11 @@ def validate_config(cfg: DictConfig) -> RunwayConfig:
           "must be 'per_world' or 'total'", a.noise_episodes)
     support_bounds(cfg, env)  # raises a ConfigError naming algo.v_* for an empty support
 
-    _need(c.backend in BACKENDS, "collector.backend", f"must be one of {BACKENDS}", c.backend)
-    _need(c.workers == -1 or c.workers >= 1, "collector.workers", "must be -1 (auto) or >= 1",
-          c.workers)
-    _need(c.envs_per_worker >= 1, "collector.envs_per_worker", "must be >= 1", c.envs_per_worker)
-    _need(c.frames_per_batch >= c.envs_per_worker and c.frames_per_batch % c.envs_per_worker == 0,
-          "collector.frames_per_batch", f"must be a positive multiple of envs_per_worker "
-          f"({c.envs_per_worker})", c.frames_per_batch)
-    _need(c.threads_per_worker >= 1, "collector.threads_per_worker", "must be >= 1",
-          c.threads_per_worker)
+    try:
+        check_collector(c.backend, c.workers, c.envs_per_worker, c.frames_per_batch,
+                        c.threads_per_worker)
+    except ValueError as err:
+        raise ConfigError(str(err)) from None
 
     _need(r.capacity >= a.batch_size, "replay.capacity", f"must be >= algo.batch_size "
           f"({a.batch_size})", r.capacity)
@@ -67,8 +69,7 @@ def validate_config(cfg: DictConfig) -> RunwayConfig:
     for key in ("beta_start", "beta_end"):
         _need(0.0 <= r[key] <= 1.0, f"replay.{key}", "must lie in [0, 1]", r[key])
     _need(r.eps > 0, "replay.eps", "must be > 0", r.eps)
-    _need(r.storage in ("tensor", "memmap"), "replay.storage", "must be 'tensor' or 'memmap'",
-          r.storage)
+    _need(r.storage in STORAGES, "replay.storage", f"must be one of {STORAGES}", r.storage)
     _need(r.warmup >= a.batch_size, "replay.warmup", f"must be >= algo.batch_size "
           f"({a.batch_size})", r.warmup)
 
@@ -108,17 +109,17 @@ def support_bounds(cfg: DictConfig, env: RunwayConfig) -> tuple[float, float]:
 
 
 def eval_failure(cfg: DictConfig, env: RunwayConfig):
-    """The evaluation's failure setting: None, "random", or (agent, time_s)."""
+    """The evaluation's failure setting: None, "random", or (agent, time_s).
+
+    ``eval.failure`` is "train" (failures as in training) or a spec for
+    ``envs.worlds.parse_failure``; a bad one is a ConfigError naming eval.failure.
+    """
     f = cfg.eval.failure
-    if f is None:
-        return None
     if f == "train":
         return "random" if env.failure_prob > 0 and env.n_agents > 1 else None
-    if f == "random":
-        return "random"
-    f = OmegaConf.to_container(f) if not isinstance(f, (list, tuple)) else f
-    ok = (isinstance(f, (list, tuple)) and len(f) == 2 and isinstance(f[0], int)
-          and 0 <= f[0] < env.n_agents and float(f[1]) >= 0)
-    _need(ok, "eval.failure", f"must be null, 'train', 'random' or [agent in 0..{env.n_agents - 1}"
-          f", time_s >= 0]", f)
-    return int(f[0]), float(f[1])
+    try:
+        return parse_failure(OmegaConf.to_container(f) if OmegaConf.is_config(f) else f, env)
+    except (ValueError, TypeError) as err:
+        raise ConfigError(f"eval.failure must be null, 'train', 'random' or [agent in "
+                          f"0..{env.n_agents - 1}, time_s >= 0] with n_agents >= 2: {err}"
+                          ) from None
