@@ -1,4 +1,5 @@
-"""One-axis minimum times (hand-computed cases) and the time-optimal law (simulated)."""
+"""One-axis minimum times (envs.motion, hand-computed cases) and the time-optimal law
+(guidance.control, simulated)."""
 
 import math
 
@@ -6,14 +7,8 @@ import pytest
 import torch
 
 from runway_rl.envs.dynamics import kinematics_step
-from runway_rl.guidance.control import (
-    accel_to,
-    min_time_stop,
-    min_time_touch,
-    rest_to_free,
-    rest_to_rest,
-    track_velocity,
-)
+from runway_rl.envs.motion import min_time_stop, min_time_touch, rest_to_free, rest_to_rest
+from runway_rl.guidance.control import accel_to, track_velocity
 
 A, V, DT = 2.5, 5.0, 0.2
 t = lambda *v: torch.tensor(v, dtype=torch.float64)

@@ -26,7 +26,7 @@ import torch
 
 from runway_rl.envs.config import RunwayConfig
 from runway_rl.envs.geometry import tile_edges
-from runway_rl.guidance.control import rest_to_free, rest_to_rest
+from runway_rl.envs.motion import rest_to_free, rest_to_rest
 
 
 def _interval_dist(p: torch.Tensor, lo: torch.Tensor, hi: torch.Tensor) -> torch.Tensor:

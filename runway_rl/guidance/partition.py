@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import torch
 
-from runway_rl.guidance.control import min_time_stop, min_time_touch, rest_to_rest
+from runway_rl.envs.motion import min_time_stop, min_time_touch, rest_to_rest
 
 INF = float("inf")
 

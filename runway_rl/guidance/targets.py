@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import torch
 
-from runway_rl.guidance.control import min_time_touch
+from runway_rl.envs.motion import min_time_touch
 
 
 def tile_boxes(edges_x: torch.Tensor, edges_y: torch.Tensor):
