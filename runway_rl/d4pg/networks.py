@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import torch
+import torch.nn.functional as F
 from tensordict.nn import TensorDictModule, TensorDictSequential
 from torch import nn
 from torchrl.data import Bounded
@@ -97,24 +98,42 @@ def make_actor(obs_dim: int, action_spec: Bounded, hidden: Sequence[int] = (400,
               activation_class=activation_class(activation), device=action_spec.device)
     init_final_layer([m for m in mlp.modules() if isinstance(m, nn.Linear)][-1], final_init)
     # the MLP writes the pre-activation to the action key, TanhModule squashes it in place
-    return TensorDictSequential(
+    actor = TensorDictSequential(
         TensorOutModule(mlp, in_keys=[OBS_KEY], out_keys=[ACTION_KEY]),
         TanhModule(in_keys=[ACTION_KEY], out_keys=[ACTION_KEY], spec=action_spec),
     )
+    # the bounds again, for the learner's tensor path (``policy_parts``); not persistent,
+    # so a policy's state dict holds exactly the MLP and TanhModule entries
+    actor.register_buffer("action_low", action_spec.space.low.clone(), persistent=False)
+    actor.register_buffer("action_high", action_spec.space.high.clone(), persistent=False)
+    return actor
+
+
+def policy_parts(actor: TensorDictSequential) -> tuple[nn.Module, torch.Tensor, torch.Tensor]:
+    """(MLP, action low [A], action high [A]) of an actor built by ``make_actor``: the
+    policy as a tensor function, a = low + (high − low)·(tanh(MLP(obs)) + 1) / 2."""
+    low, high = getattr(actor, "action_low", None), getattr(actor, "action_high", None)
+    if low is None or high is None or not isinstance(actor[0].module, nn.Module):
+        raise ValueError("the actor must be built by runway_rl.d4pg.make_actor")
+    return actor[0].module, low, high
 
 
 class ActionJoinCritic(nn.Module):
     """Critic body whose action joins at the last hidden layer (paper Appendix A).
 
-    state -> hidden[0] -> ... -> hidden[-2] (activated), then
-    h = act(W_s·state_feat + W_a·action + b) of size hidden[-1], then a linear head to
-    ``n_atoms`` logits. Hand-written: TorchRL's MLP/ValueOperator only concatenate
-    observation and action at the input.
+    state -> hidden[0] -> ... -> hidden[-2] (activated): ``features(obs)``, then
+    h = act(W_s·features + W_a·action + b) of size hidden[-1] and a linear head to
+    ``n_atoms`` logits: ``join(features, action)``. The split lets the learner compute
+    the state features once for the critic's two passes on the same states (replayed
+    action and policy action). ``layer_norm=True`` normalises every hidden
+    pre-activation (LayerNorm before the activation, as RLPD / SimbaV2 do for stability).
+    Hand-written: TorchRL's MLP/ValueOperator only concatenate observation and action at
+    the input.
     """
 
     def __init__(self, obs_dim: int, action_dim: int, n_atoms: int = 51,
                  hidden: Sequence[int] = (400, 300), activation: str = "relu",
-                 final_init: float | None = 3e-3):
+                 final_init: float | None = 3e-3, layer_norm: bool = False):
         super().__init__()
         hidden = _check_sizes(obs_dim, hidden, 2)
         if not isinstance(action_dim, int) or action_dim < 1:
@@ -122,24 +141,49 @@ class ActionJoinCritic(nn.Module):
         if not isinstance(n_atoms, int) or n_atoms < 2:
             raise ValueError(f"n_atoms must be an integer >= 2 (got {n_atoms!r})")
         act = activation_class(activation)
+        norm = {}
+        if layer_norm:  # torchrl's MLP puts norm_class after each hidden Linear
+            norm = {"norm_class": nn.LayerNorm,
+                    "norm_kwargs": [{"normalized_shape": h} for h in hidden[:-1]]}
         self.state_net = MLP(in_features=obs_dim, out_features=hidden[-2],
                              num_cells=hidden[:-2], activation_class=act,
-                             activate_last_layer=True)
+                             activate_last_layer=True, **norm)
+        if layer_norm and len(hidden) == 2:  # MLP adds no norm after its only (last) layer
+            self.state_net = nn.Sequential(self.state_net[0], nn.LayerNorm(hidden[0]), act())
         self.join_state = nn.Linear(hidden[-2], hidden[-1])
         self.join_action = nn.Linear(action_dim, hidden[-1], bias=False)
+        self.join_norm = nn.LayerNorm(hidden[-1]) if layer_norm else None
         self.join_act = act()
         self.head = nn.Linear(hidden[-1], n_atoms)
         init_final_layer(self.head, final_init)
 
+    def features(self, observation: torch.Tensor) -> torch.Tensor:
+        """observation [..., O] -> state features [..., hidden[-2]]."""
+        return self.state_net(observation)
+
+    def join(self, features: torch.Tensor, action: torch.Tensor,
+             frozen: bool = False) -> torch.Tensor:
+        """features [..., hidden[-2]], action [..., A] -> logits [..., n_atoms].
+
+        ``frozen=True`` uses detached weights: the gradient reaches ``action`` (and
+        ``features``) but no critic weight (the actor's loss)."""
+        w = (lambda t: None if t is None else t.detach()) if frozen else (lambda t: t)
+        js, ja, hd = self.join_state, self.join_action, self.head
+        h = F.linear(features, w(js.weight), w(js.bias)) + F.linear(action, w(ja.weight))
+        if self.join_norm is not None:
+            n = self.join_norm
+            h = F.layer_norm(h, n.normalized_shape, w(n.weight), w(n.bias), n.eps)
+        return F.linear(self.join_act(h), w(hd.weight), w(hd.bias))
+
     def forward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """observation [..., O], action [..., A] -> logits [..., n_atoms]."""
-        h = self.join_state(self.state_net(observation)) + self.join_action(action)
-        return self.head(self.join_act(h))
+        return self.join(self.features(observation), action)
 
 
 def make_critic(obs_dim: int, action_dim: int, n_atoms: int = 51,
                 hidden: Sequence[int] = (400, 300), activation: str = "relu",
-                final_init: float | None = 3e-3) -> TensorOutModule:
+                final_init: float | None = 3e-3, layer_norm: bool = False) -> TensorOutModule:
     """Distributional critic Z(s, a): logits over ``n_atoms`` return atoms."""
-    body = ActionJoinCritic(obs_dim, action_dim, n_atoms, hidden, activation, final_init)
+    body = ActionJoinCritic(obs_dim, action_dim, n_atoms, hidden, activation, final_init,
+                            layer_norm)
     return TensorOutModule(body, in_keys=[OBS_KEY, ACTION_KEY], out_keys=[LOGITS_KEY])

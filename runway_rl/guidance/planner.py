@@ -49,15 +49,25 @@ class CoveragePlanner(Guidance):
             edges (slack for the turn's timing).
         backoff: fraction of a lane the advance axis backs up into when it crossed a
             boundary too early.
+        replan: "event" plans when an episode starts and when a quad fails, then follows
+            the plan; "step" replans every step from the current state (receding
+            horizon: no state kept between steps but the delay line of sent commands,
+            so the command is a function of what the quads' observations hold; ~1 s
+            slower indoors, 3 s outdoors, and 4x the compute per step).
     """
 
-    def __init__(self, cfg: RunwayConfig, margin: float = 0.1, backoff: float = 0.05):
+    REPLAN = ("event", "step")
+
+    def __init__(self, cfg: RunwayConfig, margin: float = 0.1, backoff: float = 0.05,
+                 replan: str = "event"):
         super().__init__(cfg)
         if not 0 <= margin < 0.5:
             raise ValueError(f"margin must lie in [0, 0.5), got {margin!r}")
         if not 0 <= backoff < 1:
             raise ValueError(f"backoff must lie in [0, 1), got {backoff!r}")
-        self.margin, self.backoff = float(margin), float(backoff)
+        if replan not in self.REPLAN:
+            raise ValueError(f"replan must be one of {self.REPLAN}, got {replan!r}")
+        self.margin, self.backoff, self.replan = float(margin), float(backoff), replan
         self._boxes = tile_boxes(self.edges_x, self.edges_y)
         self.plan: SweepPlan | None = None
         self.n_plans = 0  # planning events so far (worlds planned, summed)
@@ -95,7 +105,7 @@ class CoveragePlanner(Guidance):
         failed = (self.prev_alive & ~alive).any(-1)
         self.prev_alive = alive.clone()
         replan = fresh | failed
-        if self.plan is None:
+        if self.plan is None or self.replan == "step":
             replan = torch.ones_like(replan)
         if replan.any():
             self._replan(replan, pending, pos, vel, alive)
