@@ -1,0 +1,50 @@
+# Ground station: fly a guidance on quads over JSON/UDP or MAVLink at 1/dt (5 Hz):
+#   python -m runway_rl.guide run=results/outdoor2q
+#   python -m runway_rl.guide +experiment=outdoor2q guidance=planner transport=mavlink
+#   python -m runway_rl.guide run=results/outdoor2q policy=onnx
+# Writes the flight log (one JSON line per tick) to `log` or Hydra's run dir.
+# The same groups as config.yaml, so that +experiment=NAME overlays compose.
+defaults:
+  - base_guide          # typed schema (runway_rl/runtime/cli_config.py)
+  - env: indoor
+  - algo: d4pg_fast
+  - collector: local
+  - replay: prioritized
+  - logger: default
+  - eval: default
+  - _self_
+
+name: indoor1q
+guidance: learned       # learned | planner | greedy | zigzag
+run: null               # run directory: its policy (learned) and its task (every guidance)
+checkpoint: null        # or a policy.pt file / checkpoint directory
+policy: torch           # torch | onnx (onnxruntime; needs the onnx extra)
+onnx_file: null         # exported actor; default RUN/actor.onnx, else exported in memory
+model: dynamics         # motion model the baselines predict the vehicles with
+transport: json         # json | mavlink (needs the mavlink extra)
+listen: 127.0.0.1:14550 # where the ground station listens (port 0: ephemeral)
+vehicles: null          # MAVLink system id of each quad, default [1, ..., Q]
+vehicle_addresses: null # host:port per quad for commands, default where its packets come from
+frame:                  # vehicles' local NED -> runway frame
+  origin: [0.0, 0.0]    # m: (north, east) of the runway's centre
+  heading_deg: 0.0      # runway +x (its length), degrees clockwise from north
+  altitude: 10.0        # m above the local origin (z setpoints = -altitude)
+failure_timeout: 1.0    # s without an accepted state: the quad has failed
+stale_after: 0.5        # s of transit delay beyond which a state is ignored as stale
+rejoin: false           # a failed quad that comes back flies again (else: parked, held)
+start_timeout: 30.0     # s to wait for every quad; then start without the missing ones
+limits:                 # states beyond these are ignored as out of bounds
+  position: null        # [x_max, y_max] m (runway frame); null: 3x the env's position scale
+  speed: null           # m/s per axis; null: 3x vel_max
+time_scale: 1.0         # mission seconds per wall second (10: ten times faster, for SITL)
+max_steps: null         # default env.max_steps
+hold_repeats: 3         # hold setpoints sent to every quad on exit
+log: null               # flight log path; default <hydra run dir>/flight.jsonl
+threads: 1              # torch intra-op threads
+device: cpu
+
+hydra:
+  run:
+    dir: outputs/guide/${name}/${now:%Y-%m-%d_%H-%M-%S}
+  job:
+    chdir: false

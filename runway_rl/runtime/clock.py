@@ -1,0 +1,52 @@
+"""Clocks of the decision loop and the simulated vehicles, in mission seconds.
+
+``RealClock`` reads ``time.monotonic`` scaled by ``time_scale`` (1 = real time; 10 = ten
+mission seconds per wall second, for fast runs of the CLIs). ``ManualClock`` only moves
+when told to (lockstep runs and tests). Both have ``now()`` (s) and ``sleep_until(t)``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+
+class RealClock:
+    """Monotonic mission time: now() = time_scale · (monotonic() − start), s."""
+
+    def __init__(self, time_scale: float = 1.0):
+        if not (isinstance(time_scale, (int, float)) and math.isfinite(time_scale)
+                and time_scale > 0):
+            raise ValueError(f"time_scale must be a finite number > 0 (got {time_scale!r})")
+        self.time_scale = float(time_scale)
+        self._start = time.monotonic()
+
+    def now(self) -> float:
+        return (time.monotonic() - self._start) * self.time_scale
+
+    def sleep_until(self, t: float) -> None:
+        """Sleep until mission time t (s); returns at once if it has passed."""
+        wait = (t - self.now()) / self.time_scale
+        if wait > 0:
+            time.sleep(wait)
+
+
+class ManualClock:
+    """Mission time that advances only through ``advance`` / ``sleep_until`` (s)."""
+
+    time_scale = 1.0
+
+    def __init__(self, t: float = 0.0):
+        self.t = float(t)
+
+    def now(self) -> float:
+        return self.t
+
+    def sleep_until(self, t: float) -> None:
+        self.t = max(self.t, float(t))
+
+    def advance(self, dt: float) -> None:
+        self.t += float(dt)
+
+
+__all__ = ["ManualClock", "RealClock"]

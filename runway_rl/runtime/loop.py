@@ -1,0 +1,340 @@
+"""The ground station's decision loop: one tick every dt on a monotonic clock.
+
+A tick (``GuidanceLoop.tick``): drain the link (every packet checked by ``FleetState``),
+detect failures, mark the tiles swept since the last tick (``TileMap``), build the env's
+observation TensorDict (``ObservationBuilder``), run the guidance, clip its commands to
+±accel_max (NaN/inf become 0, counted), and send each working quad its acceleration
+setpoint (NED); quads that came back but do not rejoin get a hold. Then the own last D
+commands per quad shift (the action history of the observation). The mission starts at
+the first tick that has heard every quad (or after ``start_timeout`` s; the missing quads
+start failed); "step_count" counts dt slots since then, so the classical guidances reset
+at the first tick. It ends when every tile is inspected ("inspected"), at max_steps
+("max_steps"), when no quad works ("all_failed"), or when interrupted; every quad then
+gets a hold (``hold_repeats`` times: UDP is lossy), also on an exception or Ctrl-C.
+
+``run()`` paces the ticks at 1/dt on the clock (accelerated by its ``time_scale``); a tick
+that overruns skips the slots it missed (the vehicles keep their last command meanwhile,
+and the history says so). Decision latency per tick (receive -> observation -> policy ->
+send, wall seconds from ``time.perf_counter``) and tick jitter (wall s late) go to the
+flight log and ``latencies`` / ``jitters``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+
+import torch
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from runway_rl.envs.config import RunwayConfig
+from runway_rl.runtime.fleet_state import FAILED, FleetState
+from runway_rl.runtime.flight_log import FlightLog
+from runway_rl.runtime.observation import ObservationBuilder
+from runway_rl.runtime.tiles import TileMap
+from runway_rl.runtime.transport import TYPE_MASK_ACCEL, TYPE_MASK_HOLD, GroundLink, Setpoint
+
+log = logging.getLogger("runway_rl.runtime")
+ACTION = ("agents", "action")
+_EPS = 1e-6  # s: slack on clock comparisons (sums of dt in float)
+
+
+class GuidanceLoop:
+    """Ground station for ``guidance`` on the task ``env_cfg`` (see module docstring).
+
+    link: the ground link; fleet: the quads' tracks (its frame maps NED <-> runway);
+    clock: ``RealClock`` or ``ManualClock``; flight_log: optional ``FlightLog``;
+    addresses: optional fixed (host, port) per quad for commands (default: where its
+    packets come from); max_steps: default env_cfg.max_steps.
+    """
+
+    def __init__(self, guidance, env_cfg: RunwayConfig, link: GroundLink, fleet: FleetState,
+                 clock, flight_log: FlightLog | None = None, *, start_timeout: float = 30.0,
+                 max_steps: int | None = None, hold_repeats: int = 3, addresses=None):
+        if len(fleet.quads) != env_cfg.n_agents:
+            raise ValueError(f"the fleet has {len(fleet.quads)} quads but the task has "
+                             f"n_agents={env_cfg.n_agents}")
+        if addresses is not None and len(addresses) != env_cfg.n_agents:
+            raise ValueError(f"vehicle_addresses must list one host:port per quad "
+                             f"({env_cfg.n_agents}), got {len(addresses)}")
+        self.guidance, self.cfg, self.link, self.fleet = guidance, env_cfg, link, fleet
+        self.clock, self.flight_log = clock, flight_log
+        self.dt = env_cfg.dt
+        self.start_timeout = float(start_timeout)
+        self.max_steps = int(max_steps if max_steps is not None else env_cfg.max_steps)
+        self.hold_repeats = int(hold_repeats)
+        self.addresses = addresses
+        self.obs = ObservationBuilder(env_cfg)
+        self.tiles = TileMap(self.obs.env)
+        q, d = env_cfg.n_agents, env_cfg.delay_steps
+        self.history = torch.zeros(q, d, 2)  # own last D commands, oldest first, m/s²
+        self.last_cmd = torch.zeros(q, 2)
+        self.prev_pos = torch.zeros(q, 2)
+        self.prev_alive = torch.zeros(q, dtype=torch.bool)
+        self.failure_step = torch.full((q,), -1, dtype=torch.int64)
+        self.phase = "waiting"
+        self.step = -1  # dt slots since the mission started
+        self.t_wait = None  # clock time the loop started waiting (s)
+        self.t_start = None  # scheduled clock time of slot 0 (s)
+        self.end_reason: str | None = None
+        self.solve_time: float | None = None
+        self.latencies: list[float] = []  # s per decision tick
+        self.jitters: list[float] = []  # s late per tick (run() only)
+        self.overruns = 0  # slots skipped
+        self.bad_commands = 0
+        self._closed = False
+
+    # ------------------------------------------------------------------ ticks
+    @property
+    def finished(self) -> bool:
+        return self.end_reason is not None
+
+    def tick(self, scheduled: float | None = None, jitter: float = 0.0) -> dict | None:
+        """One decision at clock time ``scheduled`` (default: now). Returns the tick's
+        record (None while waiting for the quads, or once finished)."""
+        if self.finished:
+            return None
+        t0 = time.perf_counter()
+        now = self.clock.now()
+        sched = now if scheduled is None else scheduled
+        fleet = self.fleet
+        bad0 = dict(fleet.bad)
+        received = self.link.receive()
+        for msg, addr in received:
+            fleet.ingest(msg, addr, now)
+        fleet.update(now)
+        if self.phase == "waiting":
+            if self.t_wait is None:
+                self.t_wait = now
+            if not (fleet.all_heard() or now - self.t_wait >= self.start_timeout - _EPS):
+                return None
+            self._start(now, sched)
+        t_rx = time.perf_counter()
+        slot = round((sched - self.t_start) / self.dt)
+        for _ in range(max(0, slot - self.step - 1)):  # skipped slots: last command kept
+            self._push_history(self.last_cmd)
+        self.step = slot
+
+        alive = torch.tensor(fleet.alive)
+        pos = torch.tensor([qd.pos for qd in fleet.quads], dtype=torch.float32)
+        vel = torch.tensor([qd.vel for qd in fleet.quads], dtype=torch.float32)
+        rejoined = torch.tensor([qd.rejoined for qd in fleet.quads])
+        for i in rejoined.nonzero().flatten().tolist():
+            self.history[i] = 0.0
+            self.failure_step[i] = -1
+        newly_failed = self.prev_alive & ~alive if self.step > 0 else ~alive
+        self.failure_step[newly_failed] = self.step
+        new_tiles = []
+        if self.step > 0:
+            working = alive & self.prev_alive
+            new_tiles = self.tiles.mark(self.prev_pos, pos, working)
+        td = self.obs.build(pos, vel, alive, self.history, self.tiles.tiles, self.step,
+                            self.failure_step)
+        t_obs = time.perf_counter()
+
+        cmd = sent = None
+        if self.tiles.done:
+            self.solve_time = self.step * self.dt
+            self.end_reason = "inspected"
+        elif self.step >= self.max_steps:
+            self.end_reason = "max_steps"
+        elif not bool(alive.any()):
+            self.end_reason = "all_failed"
+        t_pol = t_obs
+        if not self.finished:
+            with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+                out = self.guidance(td)
+            cmd = self._clip(out.get(ACTION).reshape(self.cfg.n_agents, 2))
+            t_pol = time.perf_counter()
+            sent = self._send(cmd, alive, now)
+            self._push_history(cmd)
+        t_end = time.perf_counter()
+        latency = t_end - t0
+        if cmd is not None:
+            self.latencies.append(latency)
+        self.prev_pos, self.prev_alive = torch.where(alive.view(-1, 1), pos,
+                                                     self.obs.park), alive
+        rec = self._record(td, cmd, sent, new_tiles, len(received), bad0, latency, jitter,
+                           (t_rx - t0, t_obs - t_rx, t_pol - t_obs, t_end - t_pol))
+        if self.flight_log is not None:
+            self.flight_log.tick(rec)
+        if self.finished:
+            self.finish()
+        return rec
+
+    def _start(self, now: float, sched: float) -> None:
+        self.fleet.start(now)
+        self.phase, self.t_start = "flying", sched
+        missing = [qd.index for qd in self.fleet.quads if qd.fail_reason == "never_heard"]
+        log.info("mission starts at %.2f s%s", now,
+                 f" without quads {missing} (never heard)" if missing else "")
+
+    def _clip(self, cmd: torch.Tensor) -> torch.Tensor:
+        bad = ~torch.isfinite(cmd)
+        if bool(bad.any()):
+            self.bad_commands += int(bad.any(-1).sum())
+            log.error("guidance returned non-finite commands %s: sending 0 instead",
+                      cmd.tolist())
+            cmd = torch.where(bad, 0.0, cmd)
+        a = self.cfg.accel_max
+        return cmd.to(torch.float32).clamp(-a, a)
+
+    def _push_history(self, cmd: torch.Tensor) -> None:
+        if self.history.shape[1] > 0:
+            self.history = torch.cat([self.history[:, 1:], cmd.unsqueeze(1)], dim=1)
+        self.last_cmd = cmd.clone()
+
+    def _address(self, i: int):
+        return self.addresses[i] if self.addresses is not None else self.fleet.quads[i].addr
+
+    def _send(self, cmd: torch.Tensor, alive: torch.Tensor, now: float) -> list:
+        """Acceleration setpoints to the working quads, holds to those back but out."""
+        frame, ms = self.fleet.frame, round(now * 1000)
+        sent: list = []
+        for i, qd in enumerate(self.fleet.quads):
+            addr = self._address(i)
+            kind = "accel" if bool(alive[i]) else ("hold" if qd.back else None)
+            if kind is None or addr is None:
+                sent.append(None)
+                continue
+            if kind == "accel":
+                an, ae = frame.vector_to_ned(float(cmd[i, 0]), float(cmd[i, 1]))
+                sp = Setpoint(qd.sysid, ms, TYPE_MASK_ACCEL, (an, ae, 0.0), frame.down)
+            else:
+                sp = Setpoint(qd.sysid, ms, TYPE_MASK_HOLD, (0.0, 0.0, 0.0), frame.down)
+            self.link.send(sp, addr)
+            sent.append(kind)
+        return sent
+
+    # ------------------------------------------------------------------ record
+    def _record(self, td, cmd, sent, new_tiles, n_rx, bad0, latency, jitter, parts) -> dict:
+        fleet, s_w = self.fleet, self.cfg.tiles_wide
+        bad = {r: n - bad0.get(r, 0) for r, n in fleet.bad.items() if n - bad0.get(r, 0)}
+        return {
+            "k": self.step, "t": round(self.step * self.dt, 9),
+            "pos": td.get(("agents", "position"))[0].tolist(),
+            "vel": td.get(("agents", "velocity"))[0].tolist(),
+            "alive": [bool(a) for a in fleet.alive],
+            "status": [qd.status + ("/back" if qd.back else "") for qd in fleet.quads],
+            "cmd": None if cmd is None else cmd.tolist(),
+            "sent": sent if sent is not None else [None] * len(fleet.quads),
+            "new_tiles": [[i // s_w, i % s_w] for i in new_tiles],
+            "tiles_left": self.tiles.n_left, "events": fleet.pop_events(),
+            "rx": n_rx, "bad": bad, "latency_ms": latency * 1e3, "jitter_ms": jitter * 1e3,
+            "parts_ms": [p * 1e3 for p in parts],
+        }
+
+    # ------------------------------------------------------------------ pacing
+    def run(self, max_ticks: int | None = None) -> dict:
+        """Tick at 1/dt on the clock until the mission ends (or max_ticks ticks); holds
+        every quad on the way out, whatever happens. Returns ``summary()``."""
+        clock, dt = self.clock, self.dt
+        scale = getattr(clock, "time_scale", 1.0)
+        n = 0
+        try:
+            t_next = clock.now()
+            while not self.finished and (max_ticks is None or n < max_ticks):
+                clock.sleep_until(t_next)
+                late = max(0.0, clock.now() - t_next) / scale
+                self.jitters.append(late)
+                self.tick(scheduled=t_next, jitter=late)
+                n += 1
+                t_next += dt
+                now = clock.now()
+                if now >= t_next:  # overran: skip the missed slots
+                    missed = int((now - t_next) // dt) + 1
+                    t_next += missed * dt
+                    if self.phase == "flying":
+                        self.overruns += missed
+                        log.warning("tick %d overran by %.1f ms: %d slot(s) skipped",
+                                    self.step, (now - t_next + missed * dt) / scale * 1e3,
+                                    missed)
+        except KeyboardInterrupt:
+            self.end_reason = self.end_reason or "interrupted"
+            raise
+        except BaseException:
+            self.end_reason = self.end_reason or "error"
+            raise
+        finally:
+            if not self.finished:
+                self.end_reason = "stopped"
+            self.finish()
+        return self.summary()
+
+    def hold_all(self) -> int:
+        """Send every quad with a known address a hold (``hold_repeats`` times)."""
+        frame, ms = self.fleet.frame, round(self.clock.now() * 1000)
+        n = 0
+        for _ in range(self.hold_repeats):
+            for i, qd in enumerate(self.fleet.quads):
+                addr = self._address(i)
+                if addr is not None:
+                    self.link.send(Setpoint(qd.sysid, ms, TYPE_MASK_HOLD, (0.0, 0.0, 0.0),
+                                            frame.down), addr)
+                    n += 1
+        return n
+
+    def finish(self) -> None:
+        """Hold every quad and close the flight log (once)."""
+        if self._closed:
+            return
+        self._closed = True
+        if self.end_reason is None:
+            self.end_reason = "stopped"
+        try:
+            held = self.hold_all()
+            log.info("mission ended (%s) at step %d: %d hold setpoints sent", self.end_reason,
+                     self.step, held)
+        finally:
+            if self.flight_log is not None:
+                self.flight_log.end(self.summary())
+
+    def summary(self) -> dict:
+        lat = sorted(self.latencies)
+        jit = sorted(self.jitters)
+
+        def pct(xs, p):
+            return xs[min(len(xs) - 1, math.ceil(p / 100 * len(xs)) - 1)] * 1e3 if xs else None
+
+        fleet = self.fleet
+        return {
+            "reason": self.end_reason, "steps": max(self.step, 0),
+            "solve_time": self.solve_time, "tiles_left": self.tiles.n_left,
+            "n_tiles": int(self.obs.env.n_tiles),
+            "failures": [{"quad": qd.index, "sysid": qd.sysid, "reason": qd.fail_reason,
+                          "t": None if qd.fail_time is None or self.t_start is None
+                          else round(qd.fail_time - self.t_start, 6)}
+                         for qd in fleet.quads if qd.status == FAILED],
+            **fleet.counters(), "ignored": int(getattr(self.link, "ignored", 0)),
+            "bad_commands": self.bad_commands, "overruns": self.overruns,
+            "latency_ms": {"p50": pct(lat, 50), "p99": pct(lat, 99),
+                           "max": lat[-1] * 1e3 if lat else None, "n": len(lat)},
+            "jitter_ms": {"p50": pct(jit, 50), "p99": pct(jit, 99),
+                          "max": jit[-1] * 1e3 if jit else None},
+        }
+
+
+
+
+
+def make_loop(guidance, env_cfg: RunwayConfig, link: GroundLink, clock, *, sysids=None,
+              frame=None, failure_timeout: float = 1.0, stale_after: float = 0.5,
+              rejoin: bool = False, limits_position=None, limits_speed=None,
+              flight_log: FlightLog | None = None, **loop_kw) -> GuidanceLoop:
+    """A ``GuidanceLoop`` with its ``FleetState``: sysids default 1..Q, frame the identity
+    ``RunwayFrame()``, limits the defaults of ``Limits.for_task`` unless given (m, m/s)."""
+    from runway_rl.envs.runway_env import RunwayInspectionEnv
+    from runway_rl.runtime.fleet_state import Limits
+    from runway_rl.runtime.frames import RunwayFrame
+
+    q = env_cfg.n_agents
+    sysids = list(range(1, q + 1)) if sysids is None else list(sysids)
+    if len(sysids) != q:
+        raise ValueError(f"vehicles must list one system id per quad ({q}), got {sysids}")
+    p_scale = RunwayInspectionEnv(env_cfg, batch_size=1).p_scale.tolist()
+    limits = Limits.for_task(p_scale, env_cfg.vel_max, limits_position, limits_speed)
+    fleet = FleetState(sysids, frame or RunwayFrame(), limits, failure_timeout, stale_after,
+                       rejoin)
+    return GuidanceLoop(guidance, env_cfg, link, fleet, clock, flight_log, **loop_kw)
+__all__ = ["GuidanceLoop", "make_loop"]

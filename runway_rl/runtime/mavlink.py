@@ -1,0 +1,148 @@
+"""MAVLink 2 over UDP (``pymavlink``, common dialect; optional extra ``runway_rl[mavlink]``).
+
+The ground station is system 255, component 190, on one UDP socket; each vehicle is its own
+system id. Each datagram is parsed on its own (a fresh parser, so a truncated packet
+cannot corrupt the next one) and may hold several messages. Used: ``LOCAL_POSITION_NED``,
+``HEARTBEAT`` (vehicles) and ``SET_POSITION_TARGET_LOCAL_NED`` in ``MAV_FRAME_LOCAL_NED``
+(ground). Other valid messages are ordinary traffic: dropped, counted in ``ignored``.
+Bad CRC, framing or truncation decode to ``BadPacket("malformed", ...)``.
+"""
+
+from __future__ import annotations
+
+from runway_rl.runtime.transport import (
+    AUTOPILOT_COMPID,
+    GCS_COMPID,
+    GCS_SYSID,
+    MAV_FRAME_LOCAL_NED,
+    Address,
+    BadPacket,
+    Heartbeat,
+    Message,
+    Setpoint,
+    VehicleState,
+    drain,
+    send_to,
+    udp_socket,
+)
+
+MAV_TYPE_QUADROTOR, MAV_AUTOPILOT_GENERIC = 2, 0
+
+
+def dialect():
+    """pymavlink's common MAVLink 2 dialect (imported on first use)."""
+    try:
+        from pymavlink.dialects.v20 import common
+    except ImportError:
+        raise ImportError("transport=mavlink needs pymavlink: "
+                          "pip install 'runway_rl[mavlink]'") from None
+    return common
+
+
+class _Codec:
+    """Encoder of one system/component, and a per-datagram decoder."""
+
+    def __init__(self, sysid: int, compid: int):
+        self.m = dialect()
+        self.enc = self.m.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        self.ignored = 0
+
+    def decode(self, data: bytes) -> list[Message]:
+        parser = self.m.MAVLink(None, srcSystem=GCS_SYSID, srcComponent=GCS_COMPID)
+        parser.robust_parsing = True
+        try:
+            msgs = parser.parse_buffer(data) or []
+        except Exception as err:  # noqa: BLE001 - pymavlink raises bare MAVError/struct errors
+            return [BadPacket("malformed", f"MAVLink: {err}")]
+        out: list[Message] = []
+        for msg in msgs:
+            kind = msg.get_type()
+            if kind == "BAD_DATA":
+                out.append(BadPacket("malformed", f"MAVLink: {msg.reason}"))
+            elif kind == "LOCAL_POSITION_NED":
+                out.append(VehicleState(msg.get_srcSystem(), int(msg.time_boot_ms),
+                                        (msg.x, msg.y, msg.z), (msg.vx, msg.vy, msg.vz)))
+            elif kind == "HEARTBEAT":
+                out.append(Heartbeat(msg.get_srcSystem(), int(msg.system_status),
+                                     int(msg.base_mode)))
+            elif kind == "SET_POSITION_TARGET_LOCAL_NED":
+                out.append(Setpoint(int(msg.target_system), int(msg.time_boot_ms),
+                                    int(msg.type_mask), (msg.afx, msg.afy, msg.afz), msg.z))
+            else:
+                self.ignored += 1
+        if parser.buf_len() > 0:
+            out.append(BadPacket("malformed", f"MAVLink: {parser.buf_len()} bytes left over "
+                                 "(truncated packet)"))
+        return out
+
+
+class MavlinkGroundLink:
+    """Ground station socket bound to host:port (port 0: ephemeral)."""
+
+    def __init__(self, host: str = "127.0.0.1", port: int = 0):
+        self.codec = _Codec(GCS_SYSID, GCS_COMPID)
+        self.sock = udp_socket(host, port)
+        self.address: Address = self.sock.getsockname()
+
+    @property
+    def ignored(self) -> int:
+        return self.codec.ignored
+
+    def receive(self) -> list[tuple[Message, Address]]:
+        out = []
+        for data, addr in drain(self.sock):
+            out.extend((msg, addr) for msg in self.codec.decode(data))
+        return out
+
+    def send(self, setpoint: Setpoint, addr: Address) -> None:
+        a = self.codec.enc
+        msg = a.set_position_target_local_ned_encode(
+            setpoint.time_ms & 0xFFFFFFFF, setpoint.target, AUTOPILOT_COMPID,
+            MAV_FRAME_LOCAL_NED, setpoint.type_mask, 0.0, 0.0, setpoint.down, 0.0, 0.0, 0.0,
+            *setpoint.accel, 0.0, 0.0)
+        send_to(self.sock, msg.pack(a), addr)
+
+    def send_raw(self, data: bytes, addr: Address) -> None:
+        send_to(self.sock, data, addr)
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+class MavlinkVehicleLink:
+    """Vehicle ``sysid`` (component 1) on its own socket, sending to the ground station."""
+
+    def __init__(self, sysid: int, ground: Address, host: str = "127.0.0.1", port: int = 0):
+        self.sysid, self.ground = int(sysid), tuple(ground)
+        self.codec = _Codec(self.sysid, AUTOPILOT_COMPID)
+        self.sock = udp_socket(host, port)
+        self.address: Address = self.sock.getsockname()
+
+    def send_state(self, s: VehicleState) -> None:
+        a = self.codec.enc
+        msg = a.local_position_ned_encode(s.time_ms & 0xFFFFFFFF, *s.pos, *s.vel)
+        send_to(self.sock, msg.pack(a), self.ground)
+
+    def send_heartbeat(self, hb: Heartbeat) -> None:
+        a = self.codec.enc
+        msg = a.heartbeat_encode(MAV_TYPE_QUADROTOR, MAV_AUTOPILOT_GENERIC, hb.base_mode, 0,
+                                 hb.system_status)
+        send_to(self.sock, msg.pack(a), self.ground)
+
+    def send_raw(self, data: bytes) -> None:
+        send_to(self.sock, data, self.ground)
+
+    def receive(self) -> list[Message]:
+        out = []
+        for data, _ in drain(self.sock):
+            for msg in self.codec.decode(data):
+                if isinstance(msg, Setpoint) and msg.target not in (0, self.sysid):
+                    continue  # for another vehicle
+                out.append(msg)
+        return out
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+__all__ = ["MavlinkGroundLink", "MavlinkVehicleLink", "dialect"]

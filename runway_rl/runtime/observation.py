@@ -1,0 +1,57 @@
+"""The TensorDict a guidance reads, built with the env's own functions and constants.
+
+``ObservationBuilder(env_cfg).build(...)`` returns what ``RunwayInspectionEnv`` writes out
+for one world (batch [1], agents [1, Q]): ("agents", "observation") [1, Q, O] from
+``envs.observation.build_observation`` with the env's position scale ``p_scale``, v_max
+and a_max; ("agents", "position") [1, Q, 2] m, ("agents", "velocity") m/s, ("agents",
+"alive") [1, Q, 1]; "inspected" [1, S_L, S_W]; "failure_step" [1, Q]; "step_count" [1, 1];
+"done" / "terminated" / "truncated" [1, 1]. Failed quads are parked at the env's park
+point at rest, as in training.
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDict
+
+from runway_rl.envs.config import RunwayConfig
+from runway_rl.envs.observation import build_observation
+from runway_rl.envs.runway_env import RunwayInspectionEnv
+
+
+class ObservationBuilder:
+    """Env-shaped input of a guidance for the task ``env_cfg`` (see module docstring)."""
+
+    def __init__(self, env_cfg: RunwayConfig):
+        self.env = env = RunwayInspectionEnv(env_cfg, batch_size=1)
+        self.cfg = env_cfg
+        self.q, self.obs_dim = env.n_agents, env.obs_dim
+        self.p_scale, self.park = env.p_scale, env.park
+        self._bq = torch.Size([1, self.q])
+
+    def build(self, pos: torch.Tensor, vel: torch.Tensor, alive: torch.Tensor,
+              history: torch.Tensor | None, tiles: torch.Tensor, step: int,
+              failure_step: torch.Tensor) -> TensorDict:
+        """pos, vel [Q, 2] (m, m/s; ignored for quads not alive), alive [Q] bool, history
+        [Q, D, 2] m/s² (own last D commands, oldest first), tiles [1, S_L·S_W] float 0/1,
+        step (ticks since the start), failure_step [Q] int64 (−1: working)."""
+        c = self.cfg
+        a = alive.view(1, self.q, 1)
+        pos = torch.where(a, pos.view(1, self.q, 2), self.park)
+        vel = torch.where(a, vel.view(1, self.q, 2), 0.0)
+        hist = history.unsqueeze(0) if c.action_history and history is not None else None
+        obs = build_observation(pos, vel, hist, tiles * 2 - 1, self.p_scale, c.vel_max,
+                                c.accel_max)
+        terminated = (tiles.sum(dim=1) >= tiles.shape[1]).view(1, 1)
+        truncated = torch.tensor([[step >= c.max_steps]]) & ~terminated
+        agents = TensorDict({"observation": obs, "position": pos, "velocity": vel,
+                             "alive": a.clone()}, batch_size=self._bq)
+        return TensorDict({"agents": agents,
+                           "inspected": tiles.bool().view(1, c.tiles_long, c.tiles_wide),
+                           "failure_step": failure_step.view(1, self.q).clone(),
+                           "step_count": torch.tensor([[step]], dtype=torch.int64),
+                           "done": terminated | truncated, "terminated": terminated,
+                           "truncated": truncated}, batch_size=[1])
+
+
+__all__ = ["ObservationBuilder"]
