@@ -26,18 +26,18 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/learner_throughput.py
 
 figures: $(STAMP)
-	$(BIN)/python -m runway_rl.figures --results results --out figures
+	$(BIN)/python -m runway_rl.reporting.figures --results results --out figures
 
 table: $(STAMP)
-	$(BIN)/python -m runway_rl.table --results results --out figures
+	$(BIN)/python -m runway_rl.reporting.table --results results --out figures
 
 # the trained fault-tolerant outdoor 2Q policy, quad 0 failing at 20 s (the planner when not trained)
 ANIM_RUN ?= results/outdoor2q
 animation: $(STAMP)
 	if [ -f $(ANIM_RUN)/policy.pt ]; then \
-	  $(BIN)/python -m runway_rl.animate --run $(ANIM_RUN) --fail-at 20 --out figures/flight_2q_failure.gif; \
+	  $(BIN)/python -m runway_rl.reporting.animate --run $(ANIM_RUN) --fail-at 20 --out figures/flight_2q_failure.gif; \
 	else \
-	  $(BIN)/python -m runway_rl.animate --guidance planner --out figures/flight_2q_failure.gif; \
+	  $(BIN)/python -m runway_rl.reporting.animate --guidance planner --out figures/flight_2q_failure.gif; \
 	fi
 
 lint: $(STAMP)

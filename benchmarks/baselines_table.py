@@ -3,11 +3,12 @@
     .venv/bin/python benchmarks/baselines_table.py                # all cases, 256 worlds
     .venv/bin/python benchmarks/baselines_table.py --n-worlds 64 --cases outdoor1q
 
-Cases (the issue's "Done when"): indoor 1Q / 2Q, outdoor 1Q / 2Q without and with quad 0
-failing at 20 s, C and L shapes (outdoor geometry, 2 quads), each in kinematics and
-dynamics mode, on the seeded worlds of the training's final evaluation (eval.seed,
-256 worlds). A second table runs the planner from the start points of PAPER.md's
-"coverage-time reference points" (what is physically achievable).
+Cases: the tasks of the experiments indoor1q, indoor2q, outdoor1q, outdoor2qn (2 quads,
+no failure), outdoor2q with quad 0 failing at 20 s, shape_c and shape_l (conf/experiment/),
+each in kinematics and dynamics mode, on the seeded worlds of the training's final
+evaluation (eval.seed, eval.final_n_worlds of conf/eval). A second table runs the planner
+from the start points of docs/paper.md's "coverage-time reference points" (what is
+physically achievable). Prints both; ``--out DIR`` also writes baselines.{md,json}.
 """
 
 from __future__ import annotations
@@ -21,48 +22,36 @@ from pathlib import Path
 
 import torch
 
-from runway_rl.envs import RunwayInspectionEnv, preset
+from runway_rl.envs import RunwayInspectionEnv
 from runway_rl.evaluation import evaluate
 from runway_rl.evaluation.harness import run_episodes
-from runway_rl.evaluation.report import markdown_table, paper_times, table_row, write_json
+from runway_rl.experiments import compose_config, experiment_env
 from runway_rl.guidance import make_guidance
-from runway_rl.paper import paper_row
-from runway_rl.training.schema import EvalConfig
+from runway_rl.reporting.paper import REFERENCE_POINTS, paper_row, paper_times
+from runway_rl.reporting.records import write_json
+from runway_rl.reporting.tables import EVAL_COLUMNS, eval_row, markdown_table
 
-# name: (preset, overrides, failure, paper case key)
-CASES = {
-    "indoor1q": ("indoor", {}, None, "indoor1q"),
-    "indoor2q": ("indoor", {"n_agents": 2}, None, "indoor2q"),
-    "outdoor1q": ("outdoor", {}, None, "outdoor1q"),
-    "outdoor2qn": ("outdoor", {"n_agents": 2}, None, "outdoor2qn"),
-    "outdoor2q": ("outdoor", {"n_agents": 2}, (0, 20.0), "outdoor2q"),
-    "shape_c": ("outdoor", {"n_agents": 2, "shape": "C"}, None, "shape_c"),
-    "shape_l": ("outdoor", {"n_agents": 2, "shape": "L"}, None, "shape_l"),
-}
+# experiment name: the scripted failure it is flown with (the task is the experiment's env)
+CASES = {"indoor1q": None, "indoor2q": None, "outdoor1q": None, "outdoor2qn": None,
+         "outdoor2q": (0, 20.0), "shape_c": None, "shape_l": None}
 GUIDANCES = ("zigzag", "planner", "greedy")
-# PAPER.md reference points: (preset, start as fractions of (L/2, W/2), time no delay / D = 3)
-REFERENCE = [
-    ("outdoor 1Q, corner", "outdoor", [[-1.0, -1.0]], (25.6, 26.2)),
-    ("outdoor 1Q, centre", "outdoor", [[0.0, 0.0]], (34.4, 35.0)),
-    ("indoor 1Q, corner", "indoor", [[-1.0, -1.0]], (9.0, 9.6)),
-    ("indoor 1Q, centre", "indoor", [[0.0, 0.0]], (9.4, 10.0)),
-]
+REFERENCE_COLUMNS = ["reference start", "delay D", "achievable s (docs/paper.md)", "planner s",
+                     "planner − achievable s"]
 
 
 def baselines(cases, modes, n_worlds: int, seed: int) -> tuple[list, dict]:
     rows, raw = [], {}
     for case in cases:
-        base, kw, failure, key = CASES[case]
-        cfg = preset(base, **kw)
+        failure, cfg = CASES[case], experiment_env(case)
         for g in GUIDANCES:
-            paper = paper_times(paper_row(key, g, failure=failure is not None))
+            paper = paper_times(paper_row(case, g, failure=failure is not None))
             for mode in modes:
                 t0 = time.perf_counter()
                 s = evaluate(cfg, make_guidance(g, cfg), n_worlds=n_worlds, seed=seed,
                              dynamics=mode, failure=failure)
                 s["wall_s"] = time.perf_counter() - t0
                 raw[f"{case}/{g}/{mode}"] = s
-                rows.append(table_row(case, g, s, paper))
+                rows.append(eval_row(case, g, s, paper))
                 print(f"{case:11s} {g:8s} {mode:10s} success {s['success_rate']:.3f} "
                       f"time {s['solve_time_mean']} ({s['wall_s']:.1f} s)", flush=True)
     return rows, raw
@@ -70,9 +59,9 @@ def baselines(cases, modes, n_worlds: int, seed: int) -> tuple[list, dict]:
 
 def reference_points() -> list[list[str]]:
     rows = []
-    for label, base, start, ref in REFERENCE:
+    for label, case, start, ref in REFERENCE_POINTS:
         for d, ref_t in zip((0, 3), ref):
-            cfg = preset(base, delay_steps=d)
+            cfg = experiment_env(case, delay_steps=d)
             half = torch.tensor([cfg.length / 2, cfg.width / 2], dtype=torch.float64)
             init = (torch.tensor(start, dtype=torch.float64) * half).unsqueeze(0)
             env = RunwayInspectionEnv(cfg, batch_size=1, seed=0)
@@ -83,9 +72,10 @@ def reference_points() -> list[list[str]]:
 
 
 def main(argv=None) -> None:
+    ev = compose_config().eval
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--n-worlds", type=int, default=EvalConfig().final_n_worlds)
-    ap.add_argument("--seed", type=int, default=EvalConfig().seed)
+    ap.add_argument("--n-worlds", type=int, default=ev.final_n_worlds)
+    ap.add_argument("--seed", type=int, default=ev.seed)
     ap.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
     ap.add_argument("--modes", nargs="+", default=["kinematics", "dynamics"])
     ap.add_argument("--out", type=Path, default=None, help="also write baselines.{md,json}")
@@ -93,11 +83,8 @@ def main(argv=None) -> None:
     torch.set_num_threads(1)
     t0 = time.perf_counter()
     rows, raw = baselines(args.cases, args.modes, args.n_worlds, args.seed)
-    table = markdown_table(rows)
-    ref = reference_points()
-    ref_md = ("| reference start | delay D | achievable s (PAPER.md) | planner s | planner − "
-              "achievable s |\n|---|---|---|---|---|\n"
-              + "".join("| " + " | ".join(r) + " |\n" for r in ref))
+    table = markdown_table(EVAL_COLUMNS, rows)
+    ref_md = markdown_table(REFERENCE_COLUMNS, reference_points())
     wall = time.perf_counter() - t0
     machine = (f"{platform.node() or 'host'}: {platform.processor() or platform.machine()}, "
                f"{os.cpu_count()} CPUs, torch {torch.__version__}, 1 thread")

@@ -2,7 +2,8 @@
 #   python -m runway_rl.evaluate +experiment=outdoor1q guidance=zigzag
 #   python -m runway_rl.evaluate +experiment=outdoor2q guidance=planner failure=[0,20.0]
 #   python -m runway_rl.evaluate run=results/outdoor1q          # a trained policy
-# Writes eval.json (all statistics per mode) and eval.md (Table-1-style rows).
+# Writes eval.json (all statistics per mode) and eval.md (Table-1-style rows) into
+# hydra.run.dir below, or into out=DIR (out=results/NAME to update a committed result).
 # The same groups as config.yaml (which cannot be included: it sets hydra.searchpath).
 defaults:
   - base_evaluate       # typed schema (runway_rl/evaluation/cli_config.py)
@@ -21,7 +22,7 @@ checkpoint: null        # or a policy.pt file / checkpoint directory
 failure: null           # null | random | [agent, time_s], e.g. failure=[0,20.0]
 n_worlds: 256
 modes: [kinematics, dynamics]
-out: null               # default: the run directory for a run, else Hydra's run dir
+out: null               # default: Hydra's run dir (a run's own files stay as they are)
 device: cpu
 
 hydra:

@@ -7,8 +7,10 @@
 Runs ``evaluation.evaluate`` once per mode in ``modes`` (kinematics, dynamics) on
 ``n_worlds`` worlds seeded by ``eval.seed`` — the worlds of the training's final
 evaluation — and writes ``eval.json`` (every statistic, per mode, under "results") and
-``eval.md`` (a Table-1-style table). For a run directory the results are merged into the
-run's own ``eval.json``.
+``eval.md`` (a Table-1-style table) into Hydra's output directory
+(``outputs/eval/NAME/GUIDANCE/DATE_TIME``), or into ``out=DIR``. A run's own files are
+never modified unless ``out=`` names its directory: for a trained policy, eval.json
+starts from a copy of the run's (or of ``out``'s) and the new results are merged in.
 """
 
 from __future__ import annotations
@@ -24,8 +26,9 @@ from runway_rl.envs import RunwayConfig
 from runway_rl.evaluation.cli_config import GUIDANCE_CHOICES
 from runway_rl.evaluation.harness import evaluate
 from runway_rl.evaluation.initial_conditions import parse_failure
-from runway_rl.evaluation.report import markdown_table, paper_times, table_row, write_json
-from runway_rl.paper import paper_row
+from runway_rl.reporting.paper import paper_row, paper_times
+from runway_rl.reporting.records import read_json, write_json
+from runway_rl.reporting.tables import EVAL_COLUMNS, eval_row, markdown_table
 
 log = logging.getLogger("runway_rl.evaluate")
 
@@ -72,7 +75,12 @@ def case_name(cfg: DictConfig) -> str:
 
 
 def run(cfg: DictConfig, out_dir: Path | None = None) -> dict:
-    """Evaluate as configured; returns the JSON document written."""
+    """Evaluate as configured; writes eval.json and eval.md into ``cfg.out`` or, when it
+    is unset, ``out_dir`` (the CLI passes Hydra's output dir); returns the JSON document."""
+    out = Path(cfg.out) if cfg.out else out_dir
+    if out is None:
+        raise ValueError("out=<directory> is needed outside the CLI (where Hydra's output "
+                         "directory is the default)")
     guidance, env_cfg = load_guidance(cfg)
     name = case_name(cfg)
     if not isinstance(env_cfg, RunwayConfig):
@@ -92,21 +100,29 @@ def run(cfg: DictConfig, out_dir: Path | None = None) -> dict:
                          dynamics=mode, failure=failure, device=device)
         results[mode_key(mode, failure)] = stats
         log.info("%s %s: %s", cfg.guidance, mode, json.dumps(stats))
-    out = Path(cfg.out) if cfg.out else (Path(cfg.run) if cfg.run and Path(cfg.run).is_dir()
-                                         else out_dir or Path("."))
-    doc_path = out / "eval.json"
-    doc = json.loads(doc_path.read_text()) if cfg.guidance == "learned" and doc_path.is_file() \
-        else {}
+    doc = _base_document(cfg, out)
     doc.setdefault("results", {}).update(results)
     doc.update(name=name, guidance=cfg.guidance, n_worlds=cfg.n_worlds, seed=cfg.eval.seed,
                env=env_cfg.to_dict())
-    write_json(doc_path, doc)
+    doc_path = write_json(out / "eval.json", doc)
     paper = paper_times(paper_row(name, cfg.guidance, failure=failure is not None))
-    rows = [table_row(name, cfg.guidance, s, paper) for s in results.values()]
-    (out / "eval.md").write_text(markdown_table(rows))
-    print(markdown_table(rows), end="")
+    table = markdown_table(EVAL_COLUMNS, [eval_row(name, cfg.guidance, s, paper)
+                                          for s in results.values()])
+    (out / "eval.md").write_text(table)
+    print(table, end="")
     print(f"wrote {doc_path} and {out / 'eval.md'}")
     return doc
+
+
+def _base_document(cfg: DictConfig, out: Path) -> dict:
+    """What a trained policy's eval.json starts from: ``out``'s own eval.json, else a copy
+    of its run's (read only); {} for a baseline."""
+    if cfg.guidance != "learned":
+        return {}
+    for src in (out, Path(cfg.run) if cfg.run else None):
+        if src is not None and (src / "eval.json").is_file():
+            return read_json(src / "eval.json")
+    return {}
 
 
 @hydra.main(config_path="../conf", config_name="evaluate", version_base=None)

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from hydra import compose, initialize_config_dir
 
-from runway_rl.envs import RunwayInspectionEnv, preset
+from runway_rl.envs import preset
 from runway_rl.evaluate import run
 
 CONF = str(Path(__file__).resolve().parents[1] / "conf")
@@ -38,21 +38,29 @@ def test_cli_baseline_writes_json_and_markdown(tmp_path):
     assert "44.7" in md[2]  # the paper's simulated time beside ours
 
 
-def test_learned_policy_from_a_run_dir(tmp_path):
-    from runway_rl.d4pg import make_actor
-    from runway_rl.training.artifacts import save_policy
+def test_learned_policy_from_a_run_dir_leaves_the_run_as_it_is(tmp_path):
+    from runway_rl.training.artifacts import PolicyArtefact
 
-    cfg = preset("indoor", max_steps=30)
-    env = RunwayInspectionEnv(cfg, batch_size=1)
-    actor = make_actor(env.obs_dim, env.agent_action_spec, hidden=(16,), activation="relu")
-    save_policy(tmp_path / "policy.pt", actor, cfg, [16], "relu")
-    (tmp_path / "eval.json").write_text(json.dumps({"name": "x", "counters": {"updates": 7}}))
-    doc = run(_cfg(f"run={tmp_path}", "n_worlds=3", "modes=[dynamics]"))
-    kept = json.loads((tmp_path / "eval.json").read_text())
-    assert kept["counters"] == {"updates": 7}  # the run's own entries are kept
-    assert kept["results"]["dynamics"]["n_worlds"] == 3 == doc["results"]["dynamics"]["n_worlds"]
+    art = PolicyArtefact(preset("indoor", max_steps=30), (16,), "relu")
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    art.save(run_dir / "policy.pt", art.build())
+    (run_dir / "eval.json").write_text(json.dumps({"name": "x", "counters": {"updates": 7}}))
+    before = {p.name: p.read_bytes() for p in run_dir.iterdir()}
+    out = tmp_path / "hydra_out"
+    doc = run(_cfg(f"run={run_dir}", "n_worlds=3", "modes=[dynamics]"), out_dir=out)
+    assert {p.name: p.read_bytes() for p in run_dir.iterdir()} == before  # untouched
+    written = json.loads((out / "eval.json").read_text())
+    assert written["counters"] == {"updates": 7}  # a copy of the run's own entries
+    assert written["results"]["dynamics"]["n_worlds"] == 3 == doc["results"]["dynamics"]["n_worlds"]
     assert doc["env"]["max_steps"] == 30  # the policy's own task, not conf/env
-    assert (tmp_path / "eval.md").is_file()
+    assert (out / "eval.md").is_file()
+    # out= asks for the run's own eval.json to be updated: its entries are kept
+    run(_cfg(f"run={run_dir}", "n_worlds=2", "modes=[kinematics]", f"out={run_dir}"))
+    updated = json.loads((run_dir / "eval.json").read_text())
+    assert updated["counters"] == {"updates": 7} and set(updated["results"]) == {"kinematics"}
+    with pytest.raises(ValueError, match="out=<directory>"):
+        run(_cfg(f"run={run_dir}", "n_worlds=2"))  # outside the CLI: no default directory
 
 
 @pytest.mark.parametrize("overrides, msg", [

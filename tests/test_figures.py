@@ -9,7 +9,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 import runway_rl.training.schema  # noqa: F401
-from runway_rl.plots.smoothing import ema
+from runway_rl.reporting.smoothing import ema
 from runway_rl.training.resume import prepare_run
 
 CONF = str(Path(__file__).resolve().parents[1] / "conf")
@@ -46,8 +46,9 @@ def test_export_holds_the_small_artefacts(results):
 
 
 def test_figures_and_table(results, tmp_path):
-    from runway_rl.figures import build_all
-    from runway_rl.table import collect, write_table
+    from runway_rl.reporting.figures import build_all
+    from runway_rl.reporting.table import COLUMNS, collect
+    from runway_rl.reporting.tables import write_table
 
     paths = build_all(results, tmp_path, baselines=False)
     names = {p.name for p in paths}
@@ -62,12 +63,12 @@ def test_figures_and_table(results, tmp_path):
     # failure-free rows against the paper's 2QN (38.5 s), failure rows against its 2Q (44.7 s)
     assert [(r[7], r[10]) for r in rows] == [
         ("38.5", "outdoor 2QN (no failure)")] * 2 + [("44.7", "outdoor 2Q (failure-tolerant)")] * 3
-    md, cv = write_table(rows, tmp_path)
+    md, cv = write_table(COLUMNS, rows, tmp_path / "table1")
     assert md.read_text().count("\n") == 2 + len(rows)
 
 
 def test_animation_gif(results, tmp_path):
-    from runway_rl.animate import main
+    from runway_rl.reporting.animate import main
 
     out = tmp_path / "f.gif"
     main(["--run", str(results / "outdoor2q"), "--fail-at", "1", "--out", str(out)])
@@ -105,7 +106,7 @@ def test_evaluate_cli_reproduces_the_runs_eval_json(results, tmp_path):
 
 
 def test_failure_figure_time_falls_inside_the_flight():
-    from runway_rl.figures import failure_time
+    from runway_rl.reporting.figures import failure_time
 
     assert failure_time(float("nan"), 0.2) == 20.0  # unsolved: the paper's 20 s
     assert failure_time(45.0, 0.2) == 20.0  # long outdoor flight: the paper's 20 s
@@ -115,7 +116,7 @@ def test_failure_figure_time_falls_inside_the_flight():
 
 
 def test_paper_row_follows_guidance_and_failure():
-    from runway_rl.paper import paper_row
+    from runway_rl.reporting.paper import paper_row
 
     assert paper_row("outdoor1q", "zigzag") == "zigzag_outdoor1q"  # the paper flew its zigzag
     assert paper_row("outdoor2q", "zigzag", failure=True) == "outdoor2q"  # no zigzag row there

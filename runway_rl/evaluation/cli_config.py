@@ -24,7 +24,7 @@ class EvaluateConfig(TrainConfig):
     failure: Optional[Any] = None  # null | random | [agent, time_s]
     n_worlds: int = 256
     modes: List[str] = field(default_factory=lambda: ["kinematics", "dynamics"])
-    out: Optional[str] = None  # output directory (default: the run, else Hydra's run dir)
+    out: Optional[str] = None  # output directory (default: Hydra's run dir, never the run's)
 
 
 ConfigStore.instance().store(name="base_evaluate", node=EvaluateConfig)

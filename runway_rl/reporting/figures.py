@@ -1,6 +1,6 @@
 """Build every figure from run directories / ``results/`` (no retraining).
 
-    python -m runway_rl.figures [--results results] [--out figures]
+    python -m runway_rl.reporting.figures [--results results] [--out figures]   (make figures)
 
 Writes under ``--out``: ``learning_curves.{png,pdf}`` (all trained results, one line
 per seed: ``results/NAME`` or ``results/NAME/seed*``), ``trajectory_<NAME>.{png,pdf}``
@@ -15,14 +15,19 @@ from pathlib import Path
 
 import torch
 
-from runway_rl.envs import RunwayConfig, preset
+from runway_rl.envs import RunwayConfig
+from runway_rl.envs.worlds import scripted_failures
 from runway_rl.evaluation.initial_conditions import initial_positions
-from runway_rl.plots.learning_curves import plot_learning_curves
-from runway_rl.plots.record import record_flight
-from runway_rl.plots.trajectories import plot_trajectory
+from runway_rl.experiments import compose_config, experiment_env
+from runway_rl.reporting.learning_curves import plot_learning_curves
+from runway_rl.reporting.record import record_flight
+from runway_rl.reporting.trajectories import plot_trajectory
 from runway_rl.training.artifacts import load_policy
 
-SEED = 12345  # the evaluation seed of conf/eval/default.yaml
+
+def eval_seed() -> int:
+    """The seed of the evaluation worlds (``eval.seed`` of conf/): the figures fly world 0."""
+    return int(compose_config().eval.seed)
 
 
 def find_results(root: Path) -> dict[str, list[Path]]:
@@ -37,15 +42,14 @@ def find_results(root: Path) -> dict[str, list[Path]]:
 
 
 def failure_at(env_cfg: RunwayConfig, time_s: float, agent: int = 0) -> torch.Tensor:
-    f = torch.full((1, env_cfg.n_agents), -1, dtype=torch.long)
-    f[0, agent] = int(round(time_s / env_cfg.dt))
-    return f
+    """Failure steps [1, Q] of one world where quad ``agent`` fails at ``time_s`` s."""
+    return scripted_failures(env_cfg, 1, agent, time_s)
 
 
 def trajectory_figures(name: str, run: Path, out: Path) -> list[Path]:
     actor, env_cfg = load_policy(run)
     env_cfg = env_cfg.replace(dynamics="dynamics")
-    start = initial_positions(env_cfg, 1, SEED)
+    start = initial_positions(env_cfg, 1, eval_seed())
     nominal = record_flight(env_cfg, actor, start)
     paths = plot_trajectory(nominal, out / f"trajectory_{name}", f"{name} (learned, dynamics)")
     if env_cfg.n_agents > 1:
@@ -69,8 +73,9 @@ def baseline_figures(out: Path) -> list[Path]:
     from runway_rl.guidance import GUIDANCES, make_guidance
 
     paths = []
-    for case, cfg in (("outdoor1q", preset("outdoor")), ("outdoor2q", preset("outdoor", n_agents=2))):
-        start = initial_positions(cfg, 1, SEED)
+    for case in ("outdoor1q", "outdoor2q"):
+        cfg = experiment_env(case)
+        start = initial_positions(cfg, 1, eval_seed())
         for g in ("zigzag", "planner"):
             if g not in GUIDANCES:
                 continue

@@ -1,5 +1,8 @@
-"""The paper's reported numbers (Hovell, Ulrich et al. 2022, Table 1), keyed by our
-experiment names. Times in s (simulation / flight experiment), success in %."""
+"""The paper's reported numbers (Hovell, Ulrich et al. 2022; ``docs/paper.md``), keyed by
+our experiment names, and the coverage-time reference points computed for this project.
+Times in s (simulation / flight experiment), success in %."""
+
+from __future__ import annotations
 
 TABLE1 = {
     # name: (case, sim time s, experiment time s, experiment success %)
@@ -21,6 +24,15 @@ TABLE1 = {
 # same models compare with its failure-free 2QN row
 NO_FAILURE_ROW = {"outdoor2q": "outdoor2qn", "outdoor2qf": "outdoor2qn"}
 
+# docs/paper.md "Coverage-time reference points" (one quad at rest, no failure):
+# (label, experiment, start as fractions of (L/2, W/2), achievable s without delay / D = 3)
+REFERENCE_POINTS = [
+    ("outdoor 1Q, corner", "outdoor1q", [[-1.0, -1.0]], (25.6, 26.2)),
+    ("outdoor 1Q, centre", "outdoor1q", [[0.0, 0.0]], (34.4, 35.0)),
+    ("indoor 1Q, corner", "indoor1q", [[-1.0, -1.0]], (9.0, 9.6)),
+    ("indoor 1Q, centre", "indoor1q", [[0.0, 0.0]], (9.4, 10.0)),
+]
+
 
 def paper_row(case: str, guidance: str = "learned", failure: bool = False) -> str:
     """The TABLE1 key an evaluation of ``case`` by ``guidance`` (with or without a failure)
@@ -29,3 +41,12 @@ def paper_row(case: str, guidance: str = "learned", failure: bool = False) -> st
     if guidance == "zigzag" and f"zigzag_{case}" in TABLE1:
         return f"zigzag_{case}"
     return case if failure else NO_FAILURE_ROW.get(case, case)
+
+
+def paper_times(key: str | None) -> tuple:
+    """The paper's (simulated, flight experiment) solve times (s) of a TABLE1 key."""
+    entry = TABLE1.get(key) if key else None
+    return (entry[1], entry[2]) if entry else (None, None)
+
+
+__all__ = ["NO_FAILURE_ROW", "REFERENCE_POINTS", "TABLE1", "paper_row", "paper_times"]

@@ -14,8 +14,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from runway_rl.plots.smoothing import ema  # noqa: E402
-from runway_rl.plots.save import save_figure  # noqa: E402
+from runway_rl.reporting.smoothing import ema  # noqa: E402
+from runway_rl.reporting.save import save_figure  # noqa: E402
 from runway_rl.training.artifacts import read_curve  # noqa: E402
 
 PANELS = (("mean_return", "evaluation return (per quad)"),

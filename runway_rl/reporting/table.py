@@ -1,4 +1,4 @@
-"""Rebuild the paper's Table 1 from our runs: ``python -m runway_rl.table``.
+"""Rebuild the paper's Table 1 from our runs: ``python -m runway_rl.reporting.table``.
 
 Reads ``results/*/eval.json`` (or run dirs) and writes ``table1.md`` and ``table1.csv``
 under ``--out``: for each trained case, success, mean solve time, speed and distance in
@@ -11,11 +11,11 @@ with a failure); the last column names the paper row.
 from __future__ import annotations
 
 import argparse
-import csv
-import json
 from pathlib import Path
 
-from runway_rl.paper import TABLE1, paper_row
+from runway_rl.reporting.paper import TABLE1, paper_row
+from runway_rl.reporting.records import read_json
+from runway_rl.reporting.tables import num, write_table
 
 MODES = (("kinematics", "kinematics"), ("dynamics", "dynamics"),
          ("kinematics_failure_random", "kinematics, random failures as in training"),
@@ -26,15 +26,8 @@ COLUMNS = ["case", "ours: mode", "success %", "time s", "speed m/s", "distance m
            "paper row"]
 
 
-def _f(x, nd=1):
-    if x is None:
-        return "—"
-    if isinstance(x, float) and x == float("inf"):
-        return "∞"
-    return f"{x:.{nd}f}" if isinstance(x, float) else str(x)
-
-
 def rows_for(name: str, ev: dict) -> list[list[str]]:
+    """Table 1 rows of experiment ``name`` from its eval.json ``ev``."""
     case = TABLE1.get(name, (name,))[0]
     out = []
     for key, label in MODES:
@@ -43,31 +36,21 @@ def rows_for(name: str, ev: dict) -> list[list[str]]:
             continue
         ref_case, sim, exp, exp_succ = TABLE1.get(paper_row(name, failure="failure" in key),
                                                   (None, None, None, None))
-        out.append([case, label, _f(100 * s["success_rate"], 0), _f(s.get("solve_time_mean")),
-                    _f(s.get("mean_speed"), 2), _f(s.get("mean_distance")),
-                    _f(s.get("lower_bound_mean")), _f(sim), _f(exp), _f(exp_succ),
+        out.append([case, label, num(100 * s["success_rate"], 0), num(s.get("solve_time_mean")),
+                    num(s.get("mean_speed"), 2), num(s.get("mean_distance")),
+                    num(s.get("lower_bound_mean")), num(sim), num(exp), num(exp_succ),
                     ref_case or "—"])
     return out
 
 
 def collect(results: Path) -> list[list[str]]:
+    """Rows of every ``results/NAME/eval.json`` (and ``results/NAME/<seed>/eval.json``)."""
     rows = []
     for ev_file in sorted(results.glob("*/eval.json")) + sorted(results.glob("*/*/eval.json")):
-        name = ev_file.parent.name if ev_file.parent.parent == results else ev_file.parent.parent.name
-        rows += rows_for(name, json.loads(ev_file.read_text()))
+        top = ev_file.parent.parent == results
+        rows += rows_for(ev_file.parent.name if top else ev_file.parent.parent.name,
+                         read_json(ev_file))
     return rows
-
-
-def write_table(rows: list[list[str]], out: Path) -> list[Path]:
-    out.mkdir(parents=True, exist_ok=True)
-    md = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
-    md += ["| " + " | ".join(r) + " |" for r in rows]
-    (out / "table1.md").write_text("\n".join(md) + "\n")
-    with open(out / "table1.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(COLUMNS)
-        w.writerows(rows)
-    return [out / "table1.md", out / "table1.csv"]
 
 
 def main(argv=None) -> None:
@@ -77,10 +60,12 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     rows = collect(args.results)
     if not rows:
-        raise SystemExit(f"no eval.json under {args.results}/*/ — train and export a run first")
-    for p in write_table(rows, args.out):
+        ap.exit(2, f"error: no eval.json under {args.results}/*/ — train and export a run "
+                   "first\n")
+    paths = write_table(COLUMNS, rows, args.out / "table1")
+    for p in paths:
         print(p)
-    print((args.out / "table1.md").read_text())
+    print(paths[0].read_text())
 
 
 if __name__ == "__main__":

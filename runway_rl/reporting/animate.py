@@ -1,7 +1,9 @@
-"""One command for an animation of a 2-quad flight with a failure:
+"""One command for an animation of a 2-quad flight with a failure (``make animation``):
 
-    python -m runway_rl.animate [--run results/outdoor2q | --guidance planner] [--fail-at 20]
-                                [--out figures/flight.gif]
+    python -m runway_rl.reporting.animate [--run results/outdoor2q | --guidance planner]
+                                          [--fail-at 20] [--out figures/flight.gif]
+
+Without ``--run`` the baseline flies the outdoor2q experiment's task.
 """
 
 from __future__ import annotations
@@ -11,11 +13,11 @@ from pathlib import Path
 
 import torch
 
-from runway_rl.envs import preset
 from runway_rl.evaluation.initial_conditions import initial_positions
-from runway_rl.figures import SEED, failure_at
-from runway_rl.plots.animation import animate_flight
-from runway_rl.plots.record import record_flight
+from runway_rl.experiments import experiment_env
+from runway_rl.reporting.animation import animate_flight
+from runway_rl.reporting.figures import eval_seed, failure_at
+from runway_rl.reporting.record import record_flight
 
 
 def main(argv=None) -> None:
@@ -23,7 +25,7 @@ def main(argv=None) -> None:
     ap.add_argument("--run", type=Path, default=None, help="trained run dir or results/NAME")
     ap.add_argument("--guidance", default="planner", help="baseline when no --run is given")
     ap.add_argument("--fail-at", type=float, default=8.0, help="quad 0 fails at (s); <0: never")
-    ap.add_argument("--seed", type=int, default=SEED)
+    ap.add_argument("--seed", type=int, default=None, help="worlds' seed (default eval.seed)")
     ap.add_argument("--out", type=Path, default=Path("figures/flight.gif"))
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
@@ -36,10 +38,11 @@ def main(argv=None) -> None:
     else:
         from runway_rl.guidance import make_guidance
 
-        cfg = preset("outdoor", n_agents=2)
+        cfg = experiment_env("outdoor2q")
         guidance, title = make_guidance(args.guidance, cfg), args.guidance
     fail = failure_at(cfg, args.fail_at) if args.fail_at >= 0 and cfg.n_agents > 1 else None
-    flight = record_flight(cfg, guidance, initial_positions(cfg, 1, args.seed), fail)
+    seed = eval_seed() if args.seed is None else args.seed
+    flight = record_flight(cfg, guidance, initial_positions(cfg, 1, seed), fail)
     print(animate_flight(flight, args.out, title))
 
 
