@@ -18,6 +18,9 @@ weight push, and the Ray overhead per batch (ray − local ms per batch at the s
 
     OMP_NUM_THREADS=1 python benchmarks/collector_scaling.py            # the table
     OMP_NUM_THREADS=1 python benchmarks/collector_scaling.py --workers 1 2 4 --out r.json
+
+The JSON record is written only with ``--out FILE`` (the committed one:
+``--out benchmarks/results/collector_scaling.json``).
 """
 
 from __future__ import annotations
@@ -48,7 +51,8 @@ def parse(argv=None) -> argparse.Namespace:
     p.add_argument("--batches", type=int, default=20)
     p.add_argument("--repeats", type=int, default=1, help="fresh processes per configuration "
                    "(the best is kept: the machine is shared)")
-    p.add_argument("--out", default=str(HERE.parent / "results" / "collector_scaling.json"))
+    p.add_argument("--out", type=Path, default=None,
+                   help="write the JSON record to this file (default: print only)")
     p.add_argument("--child", nargs=2, metavar=("BACKEND", "WORKERS"), help=argparse.SUPPRESS)
     return p.parse_args(argv)
 
@@ -152,12 +156,13 @@ def main(argv=None) -> None:
         print(f"| {r['backend']} | {r['workers']} | {r['frames_per_s']:.0f} | "
               f"{r['agent_steps_per_s']:.0f} | {r['ms_per_batch']:.1f} | {r['ms_per_push']:.2f} | "
               f"{'' if ovh is None else f'{ovh:.1f}'} | {r['startup_s']:.1f} |")
-    out = Path(a.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"machine": platform.processor() or platform.machine(),
-                               "cores": os.cpu_count(), "load": load,
-                               "date": time.strftime("%Y-%m-%d %H:%M"), "rows": rows}, indent=2))
-    print(f"wrote {out}")
+    if a.out is not None:
+        from runway_rl.reporting.records import write_json
+
+        write_json(a.out, {"machine": platform.processor() or platform.machine(),
+                           "cores": os.cpu_count(), "load": load,
+                           "date": time.strftime("%Y-%m-%d %H:%M"), "rows": rows})
+        print(f"wrote {a.out}")
 
 
 if __name__ == "__main__":

@@ -11,13 +11,13 @@ sizes 42 and 296, with a uniform and a prioritised replay of 1e6 transitions, it
   * the floor set by the arithmetic: FLOPs of one update (counted layer by layer below)
     divided by a measured matmul rate (256x400 @ 400x300), and a shape-aware floor (the
     measured time of every GEMM of one update, each at its own shape).
-Prints a table and writes JSON next to this file (results/learner_throughput_<threads>t.json).
+Prints a table; ``--out DIR`` also writes the record DIR/learner_throughput_<threads>t.json
+(the committed ones are in benchmarks/results/: ``--out benchmarks/results`` replaces them).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import time
 from pathlib import Path
@@ -27,6 +27,7 @@ from tensordict import TensorDict
 from torchrl.data import Bounded
 
 from runway_rl.d4pg import D4PGLearner, make_actor, make_critic, make_replay_buffer
+from runway_rl.reporting.records import write_json
 
 HIDDEN, ATOMS, ACT, BATCH = (400, 300), 51, 2, 256
 
@@ -165,7 +166,8 @@ def main() -> None:
     p.add_argument("--reps", type=int, default=30)
     p.add_argument("--trials", type=int, default=5)
     p.add_argument("--obs", type=int, nargs="+", default=[42, 296])
-    p.add_argument("--out", default=str(Path(__file__).parent / "results"))
+    p.add_argument("--out", type=Path, default=None,
+                   help="write the JSON record into this directory (default: print only)")
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     rows = []
@@ -195,9 +197,8 @@ def main() -> None:
                   f"/ {100 * ups / floor_shapes:4.0f} % | " + " ".join(
                       f"{k} {v:.2f}" for k, v in phases.items()) + " ms", flush=True)
             del rb
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / f"learner_throughput_{args.threads}t.json").write_text(json.dumps(rows, indent=1))
+    if args.out is not None:
+        print("wrote", write_json(args.out / f"learner_throughput_{args.threads}t.json", rows))
 
 
 if __name__ == "__main__":
