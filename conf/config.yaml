@@ -8,6 +8,7 @@ defaults:
   - replay: uniform     # the authors' code default (replay=prioritized for PER)
   - logger: default
   - eval: default
+  - demos: none         # demonstrations before training: none | planner | greedy
   - _self_
 
 name: indoor1q

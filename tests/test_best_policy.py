@@ -9,6 +9,7 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from runway_rl.envs.config import preset
+from runway_rl.training.artifacts import PolicyArtefact
 from runway_rl.training.best_policy import BEST_JSON, BEST_POLICY, BestPolicy
 from runway_rl.training.resume import prepare_run
 from tests.test_train import CONF, TINY
@@ -28,25 +29,22 @@ def _actor(value: float):
 
 
 def test_only_a_better_score_replaces_the_best_and_it_survives_a_restart(tmp_path):
-    best = BestPolicy(tmp_path)
+    art = PolicyArtefact(preset("indoor", n_agents=1), (8,), "relu")
+    best = BestPolicy(tmp_path, art)
     assert best.info is None and not best.load_into(_actor(0.0)[0])
     a1, env_cfg = _actor(1.0)
-    assert best.offer(a1, {"success_rate": 0.5, "mean_return": 10.0}, 100, "online",
-                      env_cfg, (8,), "relu")
+    assert best.offer(a1, {"success_rate": 0.5, "mean_return": 10.0}, 100, "online")
     a2, _ = _actor(2.0)
     # lower success loses even with a higher return; equal score does not replace
-    assert not best.offer(a2, {"success_rate": 0.4, "mean_return": 99.0}, 200, "online",
-                          env_cfg, (8,), "relu")
-    assert not best.offer(a2, {"success_rate": 0.5, "mean_return": 10.0}, 200, "online",
-                          env_cfg, (8,), "relu")
-    again = BestPolicy(tmp_path)  # e.g. after a resume
+    assert not best.offer(a2, {"success_rate": 0.4, "mean_return": 99.0}, 200, "online")
+    assert not best.offer(a2, {"success_rate": 0.5, "mean_return": 10.0}, 200, "online")
+    again = BestPolicy(tmp_path, art)  # e.g. after a resume
     assert again.info["updates"] == 100 and again.best_score == (0.5, 10.0)
     loaded, _ = _actor(0.0)
     assert again.load_into(loaded)
     assert all(torch.all(p == 1.0) for p in loaded.parameters())
     # same success, higher return wins
-    assert again.offer(a2, {"success_rate": 0.5, "mean_return": 11.0}, 300, "target",
-                       env_cfg, (8,), "relu")
+    assert again.offer(a2, {"success_rate": 0.5, "mean_return": 11.0}, 300, "target")
     assert json.loads((tmp_path / BEST_JSON).read_text())["actor"] == "target"
     assert not list(tmp_path.glob("*.tmp"))
 

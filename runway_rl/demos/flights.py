@@ -68,10 +68,13 @@ def demonstration_transitions(env_cfg: RunwayConfig, guidance: str, *, worlds: i
     return builder(rollout)
 
 
-def make_demo_buffer(transitions: TensorDictBase, batch_size: int,
-                     generator: torch.Generator | None = None):
-    """A uniform TorchRL replay buffer holding exactly ``transitions``."""
-    buffer = make_replay_buffer(capacity=max(1, transitions.numel()), batch_size=batch_size,
+def make_demo_buffer(transitions: TensorDictBase | None, batch_size: int,
+                     capacity: int | None = None, generator: torch.Generator | None = None):
+    """A uniform TorchRL replay buffer holding exactly ``transitions`` (or, with
+    ``transitions=None``, empty with room for ``capacity`` items, to ``loads`` into)."""
+    size = capacity if transitions is None else transitions.numel()
+    buffer = make_replay_buffer(capacity=max(1, size), batch_size=batch_size,
                                 prioritized=False, generator=generator)
-    buffer.extend(transitions)
+    if transitions is not None:
+        buffer.extend(transitions)
     return buffer

@@ -9,31 +9,57 @@ run directory, a ``policy.pt`` file or a checkpoint directory.
 from __future__ import annotations
 
 import csv
-import json
 import shutil
+from dataclasses import dataclass
 from pathlib import Path
 
 import torch
 
 from runway_rl.envs import RunwayConfig
+from runway_rl.reporting.records import write_json  # the one JSON writer (eval.json, best.json)
 
 POLICY_FILE = "policy.pt"
 ARTEFACTS = ("policy.pt", "config.yaml", "eval.json", "learning_curve.csv", "best.json",
              "resumes.yaml")
+__all__ = ["ARTEFACTS", "POLICY_FILE", "PolicyArtefact", "export", "load_policy", "read_curve",
+           "write_curve", "write_json"]
 
 
-def save_policy(path: Path, actor, env_cfg: RunwayConfig, hidden, activation: str) -> None:
-    torch.save({"actor": actor.state_dict(), "env": env_cfg.to_dict(),
-                "hidden": list(hidden), "activation": activation}, path)
+@dataclass(frozen=True)
+class PolicyArtefact:
+    """What rebuilds an actor: the task (its observation and action bounds) and the
+    network's shape. ``build()`` makes a fresh actor, ``save(path, actor)`` writes
+    ``policy.pt`` (state dict + this), ``PolicyArtefact.load(path)`` reads one back."""
 
+    env: RunwayConfig
+    hidden: tuple[int, ...]
+    activation: str = "relu"
 
-def _build_actor(env_cfg: RunwayConfig, hidden, activation: str):
-    from runway_rl.d4pg import make_actor
-    from runway_rl.envs import RunwayInspectionEnv
+    @classmethod
+    def of_config(cls, cfg, env_cfg: RunwayConfig) -> "PolicyArtefact":
+        """The artefact of a training config (``cfg.algo``) on the task ``env_cfg``."""
+        return cls(env_cfg, tuple(cfg.algo.hidden), str(cfg.algo.activation))
 
-    env = RunwayInspectionEnv(env_cfg, batch_size=1)
-    return make_actor(env.obs_dim, env.agent_action_spec, hidden=tuple(hidden),
-                      activation=activation)
+    def build(self, final_init: float | None = 3e-3):
+        from runway_rl.d4pg import make_actor
+        from runway_rl.envs import RunwayInspectionEnv
+
+        env = RunwayInspectionEnv(self.env, batch_size=1)
+        return make_actor(env.obs_dim, env.agent_action_spec, hidden=self.hidden,
+                          activation=self.activation, final_init=final_init)
+
+    def save(self, path: Path, actor) -> None:
+        torch.save({"actor": actor.state_dict(), "env": self.env.to_dict(),
+                    "hidden": list(self.hidden), "activation": self.activation}, path)
+
+    @classmethod
+    def load(cls, path: Path):
+        """``(actor, artefact)`` from a ``policy.pt`` file."""
+        blob = torch.load(path, map_location="cpu", weights_only=False)
+        art = cls(RunwayConfig(**blob["env"]), tuple(blob["hidden"]), blob["activation"])
+        actor = art.build()
+        actor.load_state_dict(blob["actor"])
+        return actor, art
 
 
 def load_policy(path: str | Path):
@@ -43,19 +69,17 @@ def load_policy(path: str | Path):
         raise FileNotFoundError(f"no such run, policy file or checkpoint: {path}")
     policy_file = path / POLICY_FILE if path.is_dir() else path
     if policy_file.is_file():
-        blob = torch.load(policy_file, map_location="cpu", weights_only=False)
-        env_cfg = RunwayConfig(**blob["env"])
-        actor = _build_actor(env_cfg, blob["hidden"], blob["activation"])
-        actor.load_state_dict(blob["actor"])
-        return actor, env_cfg
+        actor, art = PolicyArtefact.load(policy_file)
+        return actor, art.env
     from runway_rl.training.checkpoint import load_checkpoint
 
     state = load_checkpoint(path)
-    env_cfg = RunwayConfig(**state["config"]["env"])
     algo = state["config"]["algo"]
-    actor = _build_actor(env_cfg, algo["hidden"], algo["activation"])
+    art = PolicyArtefact(RunwayConfig(**state["config"]["env"]), tuple(algo["hidden"]),
+                         algo["activation"])
+    actor = art.build()
     actor.load_state_dict(state["actor"])
-    return actor, env_cfg
+    return actor, art.env
 
 
 def write_curve(path: Path, rows: list[dict]) -> None:
@@ -73,18 +97,6 @@ def read_curve(path: Path) -> list[dict]:
     with open(path, newline="") as fh:
         return [{k: (float(v) if v not in ("", None) else None) for k, v in r.items()}
                 for r in csv.DictReader(fh)]
-
-
-def write_json(path: Path, obj) -> None:
-    path.write_text(json.dumps(obj, indent=2, sort_keys=True, default=_jsonable))
-
-
-def _jsonable(x):
-    if isinstance(x, torch.Tensor):
-        return x.tolist()
-    if isinstance(x, float) and x != x:
-        return None
-    return str(x)
 
 
 def export(run_dir: Path, dest: Path) -> None:

@@ -28,10 +28,11 @@ def score(stats: dict) -> tuple[float, float]:
 
 
 class BestPolicy:
-    """Tracks the best evaluated actor of a run in ``run_dir`` (survives a resume)."""
+    """Tracks the best evaluated actor of a run in ``run_dir`` (survives a resume);
+    ``artefact`` (``artifacts.PolicyArtefact``) says how its policy file is written."""
 
-    def __init__(self, run_dir: Path):
-        self.run_dir = Path(run_dir)
+    def __init__(self, run_dir: Path, artefact: artifacts.PolicyArtefact):
+        self.run_dir, self.artefact = Path(run_dir), artefact
         path = self.run_dir / BEST_JSON
         self.info: dict | None = json.loads(path.read_text()) if path.is_file() else None
 
@@ -39,13 +40,12 @@ class BestPolicy:
     def best_score(self) -> tuple[float, float] | None:
         return None if self.info is None else score(self.info)
 
-    def offer(self, actor, stats: dict, updates: int, which: str, env_cfg, hidden,
-              activation: str) -> bool:
+    def offer(self, actor, stats: dict, updates: int, which: str) -> bool:
         """Save ``actor`` if ``stats`` beats the best so far; returns whether it did."""
         if self.info is not None and score(stats) <= self.best_score:
             return False
         tmp = self.run_dir / (BEST_POLICY + ".tmp")
-        artifacts.save_policy(tmp, actor, env_cfg, hidden, activation)
+        self.artefact.save(tmp, actor)
         os.replace(tmp, self.run_dir / BEST_POLICY)  # atomic: never a half-written policy
         self.info = {"updates": int(updates), "actor": which,
                      "success_rate": float(stats.get("success_rate") or 0.0),

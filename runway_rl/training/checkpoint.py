@@ -2,8 +2,9 @@
 
 Layout under ``<run>/checkpoints/``: ``latest/`` (and ``previous/`` during a swap), each
 holding ``state.pt`` (learner networks, targets and optimisers, exploration state,
-counters, RNG states, resolved config), ``replay/`` (TorchRL ``ReplayBuffer.dumps``) and
-a ``COMPLETE`` marker written last. A new checkpoint is written to ``tmp/`` and swapped
+counters, RNG states, resolved config), ``replay/`` (TorchRL ``ReplayBuffer.dumps``),
+``demos/`` (the demonstrations' buffer, when the run has one) and a ``COMPLETE`` marker
+written last. A new checkpoint is written to ``tmp/`` and swapped
 in by renames, so a SIGKILL at any moment leaves a complete ``latest/`` or
 ``previous/``: a resumed run loses at most one checkpoint interval.
 """
@@ -37,8 +38,10 @@ def set_rng_state(state: dict) -> None:
     random.setstate(state["python"])
 
 
-def save_checkpoint(run_dir: str | Path, state: dict[str, Any], replay=None) -> Path:
-    """Write ``state`` (+ the replay buffer) atomically; returns the checkpoint dir."""
+def save_checkpoint(run_dir: str | Path, state: dict[str, Any], replay=None,
+                    demos=None) -> Path:
+    """Write ``state`` (+ the replay and demonstration buffers) atomically; returns the
+    checkpoint dir."""
     root = Path(run_dir) / "checkpoints"
     tmp, latest, previous = root / "tmp", root / "latest", root / "previous"
     if tmp.exists():
@@ -47,6 +50,8 @@ def save_checkpoint(run_dir: str | Path, state: dict[str, Any], replay=None) -> 
     torch.save(state, tmp / "state.pt")
     if replay is not None:
         replay.dumps(tmp / "replay")
+    if demos is not None:
+        demos.dumps(tmp / "demos")
     (tmp / MARKER).write_text(str(state.get("counters", {})))
     _fsync_dir(tmp)
     if previous.exists():
@@ -86,8 +91,9 @@ def load_counters(path: str | Path) -> dict[str, Any]:
     return found if isinstance(found, dict) else {}
 
 
-def load_checkpoint(path: str | Path, replay=None) -> dict[str, Any]:
-    """Read a checkpoint (run dir or checkpoint dir); fills ``replay`` when given."""
+def load_checkpoint(path: str | Path, replay=None, demos=None) -> dict[str, Any]:
+    """Read a checkpoint (run dir or checkpoint dir); fills ``replay`` and ``demos``
+    (buffers) when given."""
     ckpt = find_checkpoint(path)
     try:
         state = torch.load(ckpt / "state.pt", map_location="cpu", weights_only=False)
@@ -103,6 +109,15 @@ def load_checkpoint(path: str | Path, replay=None) -> dict[str, Any]:
             replay.loads(ckpt / "replay")
         except Exception as err:  # noqa: BLE001
             raise CheckpointError(f"replay buffer in {ckpt / 'replay'} is unreadable "
+                                  f"({type(err).__name__}: {err})") from err
+    if demos is not None:
+        if not (ckpt / "demos").exists():
+            raise CheckpointError(f"checkpoint {ckpt} has no demonstration buffer (was the "
+                                  "run started with demos=none?)")
+        try:
+            demos.loads(ckpt / "demos")
+        except Exception as err:  # noqa: BLE001
+            raise CheckpointError(f"demonstration buffer in {ckpt / 'demos'} is unreadable "
                                   f"({type(err).__name__}: {err})") from err
     return state
 

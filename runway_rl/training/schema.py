@@ -36,6 +36,35 @@ class AlgoConfig:
     noise_scale: float = 1.0 / 3.0  # sigma = noise_scale · (a_max − a_min) · decay^episode
     noise_decay: float = 0.99998  # authors' code: 0.999986
     noise_episodes: str = "per_world"  # "per_world" (paper: per actor) | "total"
+    critic_layer_norm: bool = False  # LayerNorm before every hidden activation of the critic
+    lr_schedule: str = "constant"  # constant | linear | cosine (to lr_final × lr)
+    lr_final: float = 0.1
+    lr_decay_updates: Optional[int] = None  # None: trainer.max_updates
+    target_noise: float = 0.0  # TD3 target smoothing: std / a_max (0: off)
+    target_noise_clip: float = 0.5  # noise clipped to ± this × a_max
+    compile: bool = False  # torch.compile the loss (forward + backward)
+
+
+@dataclass
+class DemosConfig:
+    """Demonstrations (DDPGfD / RLPD): a classical guidance flies before training, its
+    transitions fill a replay the learner draws ``share`` of each batch from, and the
+    actor clones it where the critic prefers it (Q-filter)."""
+
+    guidance: Optional[str] = None  # None: no demonstrations; planner | greedy | zigzag
+    replan: str = "step"  # planner only: "step" (receding horizon) | "event"
+    worlds: int = 256  # B worlds flown in parallel
+    steps: int = 600  # world-steps per world (episodes restart as they finish)
+    noise: float = 0.0  # Gaussian noise on the demonstrator's commands, std / a_max
+    seed: int = 4242  # worlds of the demonstrations (offset by the run's seed)
+    share: float = 0.25  # fraction of each batch drawn from the demonstrations
+    share_final: Optional[float] = None  # None: constant share; else linear anneal to it
+    share_anneal_updates: int = 0  # updates over which share goes to share_final
+    bc_weight: float = 1.0  # behaviour-cloning weight in the actor loss
+    bc_weight_final: Optional[float] = None  # None: constant
+    bc_anneal_updates: int = 0
+    q_filter: bool = True  # clone only where Q(s, a_demo) > Q(s, mu(s))
+    pretrain_updates: int = 0  # updates on demonstrations alone before collection starts
 
 
 @dataclass
@@ -116,6 +145,7 @@ class TrainConfig:
     logger: LoggerConfig = field(default_factory=LoggerConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
     trainer: TrainerConfig = field(default_factory=TrainerConfig)
+    demos: DemosConfig = field(default_factory=DemosConfig)
     name: str = "indoor1q"
     seed: int = 0
     device: str = "auto"  # auto | cpu | cuda | cuda:N

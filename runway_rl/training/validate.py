@@ -73,6 +73,16 @@ def validate_config(cfg: DictConfig) -> RunwayConfig:
     _need(r.warmup >= a.batch_size, "replay.warmup", f"must be >= algo.batch_size "
           f"({a.batch_size})", r.warmup)
 
+    _need(a.lr_schedule in ("constant", "linear", "cosine"), "algo.lr_schedule",
+          "must be constant, linear or cosine", a.lr_schedule)
+    _need(0.0 < a.lr_final <= 1.0, "algo.lr_final", "must lie in (0, 1]", a.lr_final)
+    _need(a.lr_decay_updates is None or a.lr_decay_updates >= 1, "algo.lr_decay_updates",
+          "must be null or >= 1", a.lr_decay_updates)
+    _need(a.target_noise >= 0, "algo.target_noise", "must be >= 0", a.target_noise)
+    _need(a.target_noise_clip >= 0, "algo.target_noise_clip", "must be >= 0",
+          a.target_noise_clip)
+    validate_demos(cfg)
+
     _need(e.every_updates >= 1, "eval.every_updates", "must be >= 1", e.every_updates)
     _need(e.n_worlds >= 1 and e.final_n_worlds >= 1, "eval.n_worlds",
           "and eval.final_n_worlds must be >= 1", (e.n_worlds, e.final_n_worlds))
@@ -91,6 +101,28 @@ def validate_config(cfg: DictConfig) -> RunwayConfig:
                                            or cfg.device.startswith("cuda")),
           "device", "must be auto, cpu, cuda or cuda:N", cfg.device)
     return env
+
+
+def validate_demos(cfg: DictConfig) -> None:
+    """Checks of the ``demos`` group (only when a demonstrator is set)."""
+    from runway_rl.guidance import GUIDANCES
+
+    d = cfg.demos
+    if d.guidance is None:
+        return
+    _need(d.guidance in GUIDANCES, "demos.guidance", f"must be null or one of "
+          f"{sorted(GUIDANCES)}", d.guidance)
+    _need(d.replan in ("step", "event"), "demos.replan", "must be 'step' or 'event'", d.replan)
+    _need(d.worlds >= 1, "demos.worlds", "must be >= 1", d.worlds)
+    _need(d.steps >= 1, "demos.steps", "must be >= 1", d.steps)
+    _need(d.noise >= 0, "demos.noise", "must be >= 0", d.noise)
+    for key in ("share", "share_final"):
+        v = d[key]
+        _need(v is None or 0.0 <= v <= 1.0, f"demos.{key}", "must lie in [0, 1]", v)
+    for key in ("bc_weight", "bc_weight_final"):
+        _need(d[key] is None or d[key] >= 0, f"demos.{key}", "must be >= 0", d[key])
+    for key in ("share_anneal_updates", "bc_anneal_updates", "pretrain_updates"):
+        _need(d[key] >= 0, f"demos.{key}", "must be >= 0", d[key])
 
 
 def support_bounds(cfg: DictConfig, env: RunwayConfig) -> tuple[float, float]:

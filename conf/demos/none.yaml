@@ -1,0 +1,2 @@
+# No demonstrations (plain D4PG)
+guidance: null
