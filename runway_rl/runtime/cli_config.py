@@ -46,7 +46,7 @@ class GuideConfig(TrainConfig):
     failure_timeout: float = 1.0  # s of silence that fails a quad
     stale_after: float = 0.5  # s of transit delay beyond which a state is stale
     rejoin: bool = False  # a failed quad that comes back flies again
-    start_timeout: float = 30.0  # s to wait for every quad before starting without it
+    start_timeout: float = 30.0  # s after the first quad is heard to wait for the others
     limits: LimitsConfig = field(default_factory=LimitsConfig)
     time_scale: float = 1.0  # mission seconds per wall second (1: real time)
     max_steps: int | None = None  # default: env.max_steps

@@ -32,21 +32,23 @@ class RealClock:
 
 
 class ManualClock:
-    """Mission time that advances only through ``advance`` / ``sleep_until`` (s)."""
+    """Mission time that advances only through ``advance`` / ``sleep_until`` (s).
+
+    Kept in integer microseconds, so that 50 steps of 0.2 s make exactly 10.0 s."""
 
     time_scale = 1.0
 
     def __init__(self, t: float = 0.0):
-        self.t = float(t)
+        self._us = round(float(t) * 1e6)
 
     def now(self) -> float:
-        return self.t
+        return self._us / 1e6
 
     def sleep_until(self, t: float) -> None:
-        self.t = max(self.t, float(t))
+        self._us = max(self._us, round(float(t) * 1e6))
 
     def advance(self, dt: float) -> None:
-        self.t += float(dt)
+        self._us += round(float(dt) * 1e6)
 
 
 __all__ = ["ManualClock", "RealClock"]

@@ -6,8 +6,8 @@ observation TensorDict (``ObservationBuilder``), run the guidance, clip its comm
 ±accel_max (NaN/inf become 0, counted), and send each working quad its acceleration
 setpoint (NED); quads that came back but do not rejoin get a hold. Then the own last D
 commands per quad shift (the action history of the observation). The mission starts at
-the first tick that has heard every quad (or after ``start_timeout`` s; the missing quads
-start failed); "step_count" counts dt slots since then, so the classical guidances reset
+the first tick that has heard every quad (or ``start_timeout`` s after the first quad was
+heard; the missing quads start failed); "step_count" counts dt slots since then, so the classical guidances reset
 at the first tick. It ends when every tile is inspected ("inspected"), at max_steps
 ("max_steps"), when no quad works ("all_failed"), or when interrupted; every quad then
 gets a hold (``hold_repeats`` times: UDP is lossy), also on an exception or Ctrl-C.
@@ -75,7 +75,7 @@ class GuidanceLoop:
         self.failure_step = torch.full((q,), -1, dtype=torch.int64)
         self.phase = "waiting"
         self.step = -1  # dt slots since the mission started
-        self.t_wait = None  # clock time the loop started waiting (s)
+        self.t_wait = None  # clock time the first quad was heard (s)
         self.t_start = None  # scheduled clock time of slot 0 (s)
         self.end_reason: str | None = None
         self.solve_time: float | None = None
@@ -84,6 +84,18 @@ class GuidanceLoop:
         self.overruns = 0  # slots skipped
         self.bad_commands = 0
         self._closed = False
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """One decision on a dummy world (first calls are slow), then the guidance's state
+        is cleared: the first mission tick must not overrun."""
+        q = self.cfg.n_agents
+        td = self.obs.build(torch.zeros(q, 2), torch.zeros(q, 2), torch.ones(q, dtype=torch.bool),
+                            self.history, self.tiles.tiles, 0, self.failure_step)
+        with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+            self.guidance(td)
+        if hasattr(self.guidance, "reset"):
+            self.guidance.reset()
 
     # ------------------------------------------------------------------ ticks
     @property
@@ -106,6 +118,8 @@ class GuidanceLoop:
         fleet.update(now)
         if self.phase == "waiting":
             if self.t_wait is None:
+                if all(qd.status == "waiting" for qd in fleet.quads):
+                    return None  # nobody yet: keep listening
                 self.t_wait = now
             if not (fleet.all_heard() or now - self.t_wait >= self.start_timeout - _EPS):
                 return None

@@ -4,7 +4,8 @@ The ground station is system 255, component 190, on one UDP socket; each vehicle
 system id. Each datagram is parsed on its own (a fresh parser, so a truncated packet
 cannot corrupt the next one) and may hold several messages. Used: ``LOCAL_POSITION_NED``,
 ``HEARTBEAT`` (vehicles) and ``SET_POSITION_TARGET_LOCAL_NED`` in ``MAV_FRAME_LOCAL_NED``
-(ground). Other valid messages are ordinary traffic: dropped, counted in ``ignored``.
+(ground). Other messages, also those with ids the common dialect does not know (e.g.
+ArduPilot's own), are ordinary traffic: dropped, counted in ``ignored``.
 Bad CRC, framing or truncation decode to ``BadPacket("malformed", ...)``.
 """
 
@@ -48,6 +49,7 @@ class _Codec:
         self.ignored = 0
 
     def decode(self, data: bytes) -> list[Message]:
+        """The messages of one datagram; its bad bytes, if any, as one BadPacket."""
         parser = self.m.MAVLink(None, srcSystem=GCS_SYSID, srcComponent=GCS_COMPID)
         parser.robust_parsing = True
         try:
@@ -55,10 +57,11 @@ class _Codec:
         except Exception as err:  # noqa: BLE001 - pymavlink raises bare MAVError/struct errors
             return [BadPacket("malformed", f"MAVLink: {err}")]
         out: list[Message] = []
+        bad: list[str] = []
         for msg in msgs:
             kind = msg.get_type()
             if kind == "BAD_DATA":
-                out.append(BadPacket("malformed", f"MAVLink: {msg.reason}"))
+                bad.append(str(msg.reason))
             elif kind == "LOCAL_POSITION_NED":
                 out.append(VehicleState(msg.get_srcSystem(), int(msg.time_boot_ms),
                                         (msg.x, msg.y, msg.z), (msg.vx, msg.vy, msg.vz)))
@@ -71,8 +74,10 @@ class _Codec:
             else:
                 self.ignored += 1
         if parser.buf_len() > 0:
-            out.append(BadPacket("malformed", f"MAVLink: {parser.buf_len()} bytes left over "
-                                 "(truncated packet)"))
+            bad.append(f"{parser.buf_len()} bytes left over (truncated packet)")
+        if bad:  # one bad datagram, however many bad chunks it holds
+            more = f" (+{len(bad) - 1} more)" if len(bad) > 1 else ""
+            out.append(BadPacket("malformed", f"MAVLink: {bad[0]}{more}"))
         return out
 
 

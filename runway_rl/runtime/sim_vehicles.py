@@ -150,7 +150,8 @@ class SimVehicles:
         self._seq = 0
         self._status = [MAV_STATE_ACTIVE] * q
         self.counts: Counter = Counter()
-        self.positions = [self.td.get(("agents", "position"))[0].clone()]
+        self.positions = [self.td.get(("agents", "position"))[0].clone()]  # [Q, 2] m per step
+        self.actions: list[torch.Tensor] = []  # [Q, 2] m/s² commanded at each step
 
     # ------------------------------------------------------------- link model
     def _cut(self, quad: int, t: float) -> bool:
@@ -224,7 +225,7 @@ class SimVehicles:
             _, _, i, sp = heapq.heappop(self._in)
             if self._failed(i):
                 continue
-            self.counts["setpoint_applied"] += 1
+            self.counts["hold_applied" if sp.hold else "setpoint_applied"] += 1
             if sp.hold:
                 self.holding[i] = True
             else:
@@ -242,7 +243,9 @@ class SimVehicles:
             brake = (-vel / self.hold_tau).clamp(-a, a)
             hold = torch.tensor(self.holding).view(-1, 1)
             action = torch.where(hold, brake, action)
-        self.td.set(("agents", "action"), action.clamp(-a, a).unsqueeze(0))
+        action = action.clamp(-a, a)
+        self.actions.append(action)
+        self.td.set(("agents", "action"), action.unsqueeze(0))
         with torch.no_grad():
             self.td = self.env.step(self.td).get("next")
         self.steps += 1

@@ -1,0 +1,112 @@
+"""Shared set-up of the runtime tests: lockstep flights over 127.0.0.1 and their in-process
+references (not a test module)."""
+
+from __future__ import annotations
+
+import torch
+from tensordict.nn import TensorDictModuleBase
+
+from runway_rl.envs import RunwayInspectionEnv, preset
+from runway_rl.envs.observation import build_observation
+from runway_rl.evaluation.initial_conditions import initial_positions
+from runway_rl.reporting.record import record_flight
+from runway_rl.runtime.clock import ManualClock
+from runway_rl.runtime.flight_log import FlightLog, read_flight
+from runway_rl.runtime.lockstep import fly_lockstep
+from runway_rl.runtime.loop import make_loop
+from runway_rl.runtime.sim_vehicles import SimVehicles
+from runway_rl.runtime.transport import make_ground_link
+
+SEED = 12345  # eval.seed: the evaluation worlds
+POLICY = "results/outdoor2q"
+
+
+def outdoor2q():
+    return preset("outdoor", n_agents=2, dynamics="dynamics")
+
+
+def start_of(cfg, world: int) -> torch.Tensor:
+    """Start positions [Q, 2] m of evaluation world ``world`` (as the evaluate CLI's)."""
+    return initial_positions(cfg, world + 1, SEED)[world]
+
+
+def fly(guidance, cfg, start, tmp_path, *, transport="json", failures=(), faults=None,
+        frame=None, name="flight", on_tick=None, max_ticks=None, **loop_kw):
+    """Lockstep flight of ``guidance`` (runtime) and the dynamics env (SITL) over UDP on
+    127.0.0.1; on_tick(k, loop, vehicles) runs after the states of tick k went out.
+    Returns (summary, Flight read back from the log, vehicles, loop)."""
+    clock = ManualClock()
+    link = make_ground_link(transport)
+    log_path = tmp_path / f"{name}.jsonl"
+    flog = FlightLog(log_path, {"env": cfg.to_dict(), "guidance": name})
+    loop = make_loop(guidance, cfg, link, clock, frame=frame, flight_log=flog, **loop_kw)
+    vehicles = SimVehicles(cfg, link.address, start, clock, transport=transport,
+                           failures=failures, faults=faults, frame=frame)
+    hook = None if on_tick is None else (lambda k: on_tick(k, loop, vehicles))
+    try:
+        summary = fly_lockstep(loop, vehicles, clock, max_ticks=max_ticks, on_tick=hook)
+    finally:
+        link.close()
+        vehicles.close()
+    return summary, read_flight(log_path), vehicles, loop
+
+
+class SeenLate(TensorDictModuleBase):
+    """``guidance`` fed the env's data with failures seen ``delay`` steps after a quad's
+    last working step: until then the quad appears working, frozen at its last working
+    position and velocity — what a ground station sees of a quad that fell silent. The
+    observation is rebuilt with the env's function, the own last D commands kept here
+    (the env clips them to ±accel_max, so do we)."""
+
+    def __init__(self, guidance, cfg, delay: int):
+        super().__init__()
+        self.guidance, self.cfg, self.delay = guidance, cfg, delay
+        self.in_keys, self.out_keys = guidance.in_keys, guidance.out_keys
+        self.p_scale = RunwayInspectionEnv(cfg, batch_size=1).p_scale
+
+    def forward(self, td):
+        c = self.cfg
+        step = int(td.get("step_count").reshape(()))
+        alive = td.get(("agents", "alive"))[0, :, 0]
+        pos, vel = td.get(("agents", "position"))[0], td.get(("agents", "velocity"))[0]
+        if step == 0:
+            self.last_pos, self.last_vel = pos.clone(), vel.clone()
+            self.last_ok = torch.zeros(alive.shape, dtype=torch.long)
+            self.history = torch.zeros(1, c.n_agents, c.delay_steps, 2)
+        self.last_pos[alive], self.last_vel[alive] = pos[alive], vel[alive]
+        self.last_ok[alive] = step
+        shown = alive | (step - self.last_ok < self.delay)
+        late = (shown & ~alive).view(-1, 1)
+        p = torch.where(late, self.last_pos, pos).unsqueeze(0)
+        v = torch.where(late, self.last_vel, vel).unsqueeze(0)
+        tiles = td.get("inspected").reshape(1, -1).float() * 2 - 1
+        obs = build_observation(p, v, self.history if c.action_history else None, tiles,
+                                self.p_scale, c.vel_max, c.accel_max)
+        view = td.clone()
+        view.set(("agents", "alive"), shown.view(1, -1, 1))
+        view.set(("agents", "position"), p)
+        view.set(("agents", "velocity"), v)
+        view.set(("agents", "observation"), obs)
+        act = self.guidance(view).get(("agents", "action"))
+        cmd = act.clamp(-c.accel_max, c.accel_max)
+        if c.delay_steps:
+            self.history = torch.cat([self.history[:, :, 1:], cmd.unsqueeze(2)], dim=2)
+        td.set(("agents", "action"), act)
+        return td
+
+
+def reference(guidance, cfg, start, fail_at=None, seen_late: int | None = None):
+    """In-process flight (``reporting.record.record_flight``, the evaluation's loop) of the
+    same world; quad 0 fails at ``fail_at`` s; with ``seen_late`` the guidance sees the
+    failure that many steps late (``SeenLate``)."""
+    fail = None
+    if fail_at is not None:
+        fail = torch.full((1, cfg.n_agents), -1, dtype=torch.long)
+        fail[0, 0] = round(fail_at / cfg.dt)
+    g = guidance if seen_late is None else SeenLate(guidance, cfg, seen_late)
+    return record_flight(cfg, g, start.unsqueeze(0), fail)
+
+
+def inspect_times_equal(a, b) -> bool:
+    """Whether two flights inspected every tile at the same time (NaN = never)."""
+    return bool(torch.equal(a.inspect_time.nan_to_num(-1), b.inspect_time.nan_to_num(-1)))

@@ -1,0 +1,195 @@
+"""Bad input never crashes the ground station: fuzzed packets are counted and ignored (the
+flight is the clean one), commands are clipped, and every quad is held on the way out."""
+
+from __future__ import annotations
+
+import json
+import random
+import socket
+
+import pytest
+import torch
+from runtime_support import fly, outdoor2q, start_of
+from tensordict.nn import TensorDictModuleBase
+
+from runway_rl.guidance import make_guidance
+from runway_rl.runtime.clock import ManualClock
+from runway_rl.runtime.flight_log import FlightLog, read_log
+from runway_rl.runtime.loop import make_loop
+from runway_rl.runtime.sim_vehicles import LinkFaults, SimVehicles
+from runway_rl.runtime.transport import make_ground_link
+
+WORLD = 15
+OUTAGE = [[1, 10.0, 10.6]]  # quad 1 silent 0.8 s (< failure_timeout): room for a stale state
+
+
+class Fuzzer:
+    """Sends, after the vehicles published tick k's states, one bad packet of each kind."""
+
+    def __init__(self, transport, ground, vehicles):
+        self.transport, self.ground, self.vehicles = transport, ground, vehicles
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.rng = random.Random(7)
+        self.sent = {r: 0 for r in ("malformed", "unsupported", "unknown_vehicle",
+                                    "non_finite", "out_of_bounds", "duplicate",
+                                    "out_of_order", "stale")}
+        self.other = 0  # valid traffic the ground station does not use (MAVLink)
+        if transport == "mavlink":
+            from pymavlink.dialects.v20 import common
+
+            self.mav = {s: common.MAVLink(None, srcSystem=s, srcComponent=1) for s in (1, 2, 77)}
+
+    def _state(self, sysid, t_ms, n, e, vn=0.0):
+        if self.transport == "json":
+            return json.dumps({"msg": "LOCAL_POSITION_NED", "sysid": sysid, "time_boot_ms": t_ms,
+                               "x": n, "y": e, "z": -10.0, "vx": vn, "vy": 0.0,
+                               "vz": 0.0}).encode()
+        m = self.mav[sysid]
+        return m.local_position_ned_encode(t_ms, n, e, -10.0, vn, 0.0, 0.0).pack(m)
+
+    def _send(self, data, reason=None):
+        self.sock.sendto(data, self.ground)
+        if reason is not None:
+            self.sent[reason] += 1
+
+    def __call__(self, k: int) -> None:
+        v = self.vehicles
+        pos = v.td.get(("agents", "position"))[0].tolist()
+        t_ms = round(k * v.dt * 1000)
+        self._send(bytes(self.rng.getrandbits(8) for _ in range(self.rng.randint(1, 300))),
+                   "malformed")
+        if self.transport == "json":
+            self._send(b'{"msg": "LOCAL_POSITION_NED", "sysid": 1, "x": 1}', "malformed")
+            self._send(b'{"msg": "COMMAND_LONG", "sysid": 1}', "unsupported")
+        else:
+            good = bytearray(self._state(1, t_ms, *pos[0]))
+            good[-2] ^= 0x55
+            self._send(bytes(good), "malformed")  # bad CRC
+            self._send(self._state(1, t_ms, *pos[0])[:15], "malformed")  # truncated
+            m = self.mav[1]
+            self._send(m.set_position_target_local_ned_encode(  # ground stations take none
+                t_ms, 1, 1, 1, 3135, 0, 0, 0, 0, 0, 0, 1.0, 0, 0, 0, 0).pack(m), "unsupported")
+            self._send(m.attitude_encode(t_ms, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0).pack(m))
+            self.other += 1
+        self._send(self._state(77, t_ms, *pos[0]), "unknown_vehicle")
+        self._send(self._state(1, t_ms + 1, float("nan"), pos[0][1]), "non_finite")
+        self._send(self._state(2, t_ms + 1, 1e5, pos[1][1]), "out_of_bounds")
+        self._send(self._state(2, t_ms + 1, *pos[1], vn=1e3), "out_of_bounds")
+        if k in v.failures or not v.td.get(("agents", "alive"))[0, 0, 0]:
+            return
+        self._send(self._state(1, t_ms, *pos[0]), "duplicate")  # after the real one
+        if k:
+            self._send(self._state(1, t_ms - 200, *pos[0]), "out_of_order")
+        if k == 52:  # 10.4 s: quad 1 last heard at 9.8 s; a state stamped 9.85 s arrives
+            self._send(self._state(2, 9850, *pos[1]), "stale")
+
+
+@pytest.mark.parametrize("transport", ["json", "mavlink"])
+def test_fuzzed_stream_is_counted_ignored_and_changes_nothing(tmp_path, transport):
+    if transport == "mavlink":
+        pytest.importorskip("pymavlink")
+    cfg = outdoor2q()
+    start = start_of(cfg, WORLD)
+    clean, clean_flight, _, _ = fly(make_guidance("planner", cfg), cfg, start, tmp_path,
+                                    transport=transport, faults=LinkFaults(outages=OUTAGE),
+                                    name="clean")
+    fuzzers = []
+
+    def on_tick(k, loop, vehicles):
+        if not fuzzers:
+            fuzzers.append(Fuzzer(transport, loop.link.address, vehicles))
+        fuzzers[0](k)
+
+    fuzzed, flight, _, _loop = fly(make_guidance("planner", cfg), cfg, start, tmp_path,
+                                  transport=transport, faults=LinkFaults(outages=OUTAGE),
+                                  name="fuzzed", on_tick=on_tick)
+    fuzz = fuzzers[0]
+    assert fuzzed["reason"] == "inspected" and fuzzed["failures"] == []
+    assert fuzzed["bad"] == fuzz.sent  # every bad packet counted, under its reason
+    assert fuzzed["bad_total"] == sum(fuzz.sent.values()) > 5 * fuzzed["steps"]
+    assert all(n > 0 for n in fuzz.sent.values())
+    # valid traffic the ground station does not use is dropped, not counted as bad (random
+    # bytes may also hold a frame with an id unknown to the dialect: dropped the same way)
+    assert fuzzed["ignored"] >= fuzz.other
+    assert fuzzed["solve_time"] == clean["solve_time"]
+    assert torch.equal(flight.positions, clean_flight.positions)  # the very same flight
+    assert fuzzed["accepted"] == clean["accepted"]
+
+
+class Scripted(TensorDictModuleBase):
+    """A guidance returning ``values`` [Q, 2] m/s² (raising at tick ``fail_at``)."""
+
+    def __init__(self, values, fail_at=None):
+        super().__init__()
+        self.in_keys, self.out_keys = [("agents", "position")], [("agents", "action")]
+        self.values, self.fail_at, self.calls = values, fail_at, 0
+
+    def forward(self, td):
+        self.calls += 1
+        step = int(td.get("step_count").reshape(()))
+        if self.fail_at is not None and step == self.fail_at:
+            raise RuntimeError("guidance crashed")
+        td.set(("agents", "action"), self.values.clone().unsqueeze(0))
+        return td
+
+
+class SteppingClock(ManualClock):
+    """Lockstep inside ``loop.run()``: each sleep steps the vehicles; the n-th raises."""
+
+    def __init__(self, interrupt_at=None):
+        super().__init__()
+        self.vehicles, self.calls, self.interrupt_at = None, 0, interrupt_at
+
+    def sleep_until(self, t):
+        self.calls += 1
+        if self.calls == self.interrupt_at:
+            raise KeyboardInterrupt
+        if t > self.now():
+            self.vehicles.step()
+            super().sleep_until(t)
+            self.vehicles.publish()
+        self.vehicles.pump()
+
+
+def _station(tmp_path, guidance, interrupt_at=None):
+    cfg = outdoor2q()
+    clock = SteppingClock(interrupt_at)
+    link = make_ground_link("json")
+    log = FlightLog(tmp_path / "flight.jsonl", {"env": cfg.to_dict(), "guidance": "scripted"})
+    loop = make_loop(guidance, cfg, link, clock, flight_log=log, hold_repeats=3)
+    vehicles = SimVehicles(cfg, link.address, start_of(cfg, WORLD), clock)
+    clock.vehicles = vehicles
+    vehicles.publish()
+    return cfg, loop, vehicles, link
+
+
+@pytest.mark.parametrize("how", ["ctrl_c", "exception"])
+def test_every_quad_is_held_on_exit(tmp_path, how):
+    values = torch.tensor([[1.0, 0.5], [-1.0, 0.0]])
+    guidance = Scripted(values, fail_at=6 if how == "exception" else None)
+    cfg, loop, vehicles, link = _station(tmp_path, guidance,
+                                         interrupt_at=10 if how == "ctrl_c" else None)
+    err = KeyboardInterrupt if how == "ctrl_c" else RuntimeError
+    with pytest.raises(err):
+        loop.run()
+    vehicles.take_setpoints()
+    assert all(vehicles.holding)
+    assert vehicles.counts["hold_applied"] == 3 * cfg.n_agents
+    _, ticks, end = read_log(tmp_path / "flight.jsonl")
+    assert end["reason"] == ("interrupted" if how == "ctrl_c" else "error")
+    assert len(ticks) == (9 if how == "ctrl_c" else 6)  # one tick per dt slot until then
+    link.close()
+    vehicles.close()
+
+
+def test_commands_are_clipped_and_non_finite_ones_zeroed(tmp_path):
+    values = torch.tensor([[100.0, float("nan")], [-7.0, 2.0]])
+    cfg, loop, vehicles, link = _station(tmp_path, Scripted(values))
+    loop.run(max_ticks=4)
+    a = cfg.accel_max
+    assert torch.equal(vehicles.actions[2], torch.tensor([[a, 0.0], [-a, 2.0]]))
+    assert loop.bad_commands == 4  # once per decision tick
+    _, ticks, _ = read_log(tmp_path / "flight.jsonl")
+    assert ticks[0]["cmd"] == [[a, 0.0], [-a, 2.0]] and ticks[0]["sent"] == ["accel", "accel"]
+    link.close()
+    vehicles.close()
