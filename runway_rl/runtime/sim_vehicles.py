@@ -263,13 +263,14 @@ class SimVehicles:
     def addresses(self) -> list[Address]:
         return [link.address for link in self.links]
 
-    def run(self, duration: float) -> dict:
-        """Fly in real time on a ``RealClock`` for ``duration`` s (Ctrl-C stops)."""
+    def run(self, duration: float, should_stop=None) -> dict:
+        """Fly in real time on a ``RealClock`` for ``duration`` s, or until Ctrl-C or
+        ``should_stop()`` returns True. Returns ``truth()``."""
         clock, dt = self.clock, self.dt
         poll = dt / 20
         self.publish()
         t_next = clock.now() + dt
-        while clock.now() < duration:
+        while clock.now() < duration and not (should_stop is not None and should_stop()):
             now = clock.now()
             if now >= t_next - 1e-9:
                 self.step()

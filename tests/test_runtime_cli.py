@@ -1,0 +1,128 @@
+"""The CLIs: ``python -m runway_rl.guide`` against SITL vehicles over 127.0.0.1 (10x real
+time), config errors, and plotting a flight log."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+from runtime_support import outdoor2q, start_of
+
+from runway_rl.runtime.clock import RealClock
+from runway_rl.runtime.flight_log import main as plot_log
+from runway_rl.runtime.flight_log import read_flight
+from runway_rl.runtime.sim_vehicles import SimVehicles
+
+ROOT = Path(__file__).resolve().parents[1]
+CONF = str(ROOT / "conf")
+
+
+def _compose(name, overrides):
+    with initialize_config_dir(CONF, version_base=None):
+        return compose(name, overrides=overrides)
+
+
+def test_guide_cli_flies_sitl_vehicles_in_accelerated_real_time(tmp_path):
+    """Two processes, one wall clock each, 10x real time: the planner's outdoor 2Q
+    inspection of world 15 (26.4 s in-process) completes; the vehicles end held."""
+    log = tmp_path / "flight.jsonl"
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "HYDRA_FULL_ERROR": "1"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "runway_rl.guide", "+experiment=outdoor2q", "guidance=planner",
+         "listen=127.0.0.1:0", "time_scale=10", f"log={log}", f"hydra.run.dir={tmp_path}/h"],
+        cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        port, lines, t_end = None, [], time.monotonic() + 120
+        while port is None and time.monotonic() < t_end:
+            line = proc.stdout.readline()
+            if not line:
+                break
+            lines.append(line)
+            if "ground station listening on 127.0.0.1:" in line:
+                port = int(line.split("127.0.0.1:")[1].split()[0])
+        assert port is not None, "".join(lines)
+        cfg = outdoor2q()
+        vehicles = SimVehicles(cfg, ("127.0.0.1", port), start_of(cfg, 15), RealClock(10.0))
+        out = {}
+        thread = threading.Thread(target=lambda: out.update(vehicles.run(
+            60.0, should_stop=lambda: proc.poll() is not None)))
+        thread.start()
+        rest, _ = proc.communicate(timeout=120)
+        thread.join(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    lines.append(rest)
+    assert proc.returncode == 0, "".join(lines)
+    summary = json.loads(rest.strip().splitlines()[-1])["guide"]
+    assert summary["reason"] == "inspected" and summary["failures"] == []
+    # two free-running clocks, 20 ms wall per tick here: when a tick falls within the
+    # jitter (ms, under load) of the vehicles' step, it decides on the state of one step
+    # earlier or its command misses that step (one step more delay than the planner
+    # predicts); the lockstep tests compare exactly, this one checks the processes
+    assert summary["solve_time"] == pytest.approx(26.4, abs=3.0)
+    assert summary["bad_total"] == 0
+    vehicles.take_setpoints()
+    assert all(vehicles.holding)  # the hold on exit reached every quad
+    vehicles.close()
+    flight = read_flight(log)
+    assert not bool(flight.done_time.isnan().any()) and flight.inspect_time.isfinite().all()
+
+
+def test_flight_log_plots_like_a_simulated_flight(tmp_path):
+    from runtime_support import fly
+
+    from runway_rl.guidance import make_guidance
+
+    cfg = outdoor2q()
+    fly(make_guidance("planner", cfg), cfg, start_of(cfg, 15), tmp_path, failures=[[0, 8.0]])
+    plot_log([str(tmp_path / "flight.jsonl"), "--png", str(tmp_path / "traj.png")])
+    assert (tmp_path / "traj.png").stat().st_size > 10_000
+    assert (tmp_path / "traj.pdf").is_file()
+
+
+@pytest.mark.parametrize("overrides, words", [
+    (["failure_timeout=0"], "failure_timeout must be a finite number > 0"),
+    (["+experiment=outdoor2q"], "guidance=learned needs run="),
+    (["guidance=wander"], "guidance must be one of"),
+    (["run=results/outdoor2q", "policy=tflite"], "policy must be one of"),
+    (["+experiment=outdoor2q", "guidance=planner", "transport=can"], "transport must be"),
+    (["+experiment=outdoor2q", "guidance=planner", "listen=nowhere"], "listen must be"),
+    (["+experiment=outdoor2q", "guidance=planner", "vehicles=[1,2,3]"], "one system id per"),
+])
+def test_bad_guide_configs_are_refused_naming_the_key(overrides, words, tmp_path):
+    from runway_rl.guide import build
+
+    cfg = _compose("guide", overrides + [f"log={tmp_path}/f.jsonl"])
+    with pytest.raises(ValueError, match=words):
+        build(cfg, tmp_path)
+
+
+@pytest.mark.parametrize("overrides, words", [
+    (["failures=[[0,20.0,exploded]]"], "failure mode must be one of"),
+    (["failures=[[5,20.0]]"], "failure quad must be in"),
+    (["link.drop_rate=1.5"], "link.drop_rate must lie in"),
+    (["link.outages=[[0,5.0,2.0]]"], "start <= end"),
+    (["start=[[0,0]]"], "start must be 2 finite"),
+    (["time_scale=-1"], "time_scale must be"),
+])
+def test_bad_sitl_configs_are_refused_naming_the_key(overrides, words):
+    from runway_rl.sitl import build
+
+    cfg = _compose("sitl", ["+experiment=outdoor2q", "ground=127.0.0.1:9"] + overrides)
+    with pytest.raises(ValueError, match=words):
+        build(cfg)
+
+
+def test_unknown_keys_fail_at_composition():
+    from hydra.errors import ConfigCompositionException
+
+    with pytest.raises(ConfigCompositionException, match="failure_timout"):
+        _compose("guide", ["failure_timout=2"])

@@ -1,0 +1,82 @@
+"""ONNX export of the trained actor: onnxruntime agrees with torch, and flies the mission."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import pytest
+import torch
+from runtime_support import POLICY, fly, reference, start_of
+
+pytest.importorskip("onnx")
+pytest.importorskip("onnxruntime")
+
+from runway_rl.envs import RunwayInspectionEnv
+from runway_rl.runtime.guidances import load_guidance
+from runway_rl.runtime.onnx_actor import (
+    OnnxActor,
+    export_onnx,
+    max_action_gap,
+    sample_observations,
+)
+from runway_rl.training.artifacts import load_policy
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    actor, cfg = load_policy(POLICY)
+    path = tmp_path_factory.mktemp("onnx") / "actor.onnx"
+    export_onnx(actor, cfg, RunwayInspectionEnv(cfg, batch_size=1).obs_dim, path)
+    return actor, cfg, path
+
+
+def test_onnx_and_torch_actions_agree_on_10k_observations(exported):
+    """Within 1e-5 of the action bound (tanh output units): float32 rounding, both engines
+    are ~1.3e-5 m/s² from a float64 evaluation of the same network."""
+    actor, cfg, path = exported
+    obs = sample_observations(cfg, 10_000, seed=0)
+    assert obs.shape == (10_000, 46)
+    assert bool((obs[:, :4].abs() > 0.5).any())  # spread over the area, parked quads too
+    gap = max_action_gap(actor, OnnxActor(path), obs)
+    assert gap / cfg.accel_max <= 1e-5
+    other = copy.deepcopy(actor)  # the check would see a different network
+    with torch.no_grad():
+        next(other.parameters()).add_(1e-3)
+    assert max_action_gap(other, OnnxActor(path), obs) / cfg.accel_max > 1e-4
+
+
+def test_onnx_model_carries_its_task(exported):
+    _, cfg, path = exported
+    guidance, env_cfg, label = load_guidance("learned", policy="onnx", onnx_file=str(path))
+    assert env_cfg == cfg and isinstance(guidance, OnnxActor) and label.startswith("learned:onnx")
+
+
+def test_onnx_policy_flies_the_inspection(exported, tmp_path):
+    """The world the torch flight solves in 34.0 s: onnxruntime flies the same flight up to
+    the 1e-5 command differences (5 mm apart at most here)."""
+    actor, cfg, path = exported
+    cfg = cfg.replace(dynamics="dynamics")
+    start = start_of(cfg, 1)
+    summary, flight, _, _ = fly(OnnxActor(path), cfg, start, tmp_path)
+    ref = reference(actor, cfg, start)
+    assert summary["reason"] == "inspected"
+    assert summary["solve_time"] == pytest.approx(float(ref.done_time[0]), abs=cfg.dt)
+    n = min(len(flight.positions), len(ref.positions))
+    assert (flight.positions[:n] - ref.positions[:n]).abs().max() < 0.05  # m
+
+
+def test_export_cli_writes_and_checks(tmp_path):
+    from hydra import compose, initialize_config_dir
+
+    import runway_rl.export as export_cli
+
+    out = tmp_path / "a.onnx"
+    with initialize_config_dir(str((Path(__file__).parents[1] / "conf").resolve()),
+                               version_base=None):
+        cfg = compose("export", overrides=[f"run={POLICY}", f"out={out}", "check=500"])
+        assert export_cli.run(cfg) == 0
+        assert OnnxActor(out).obs_dim == 46
+        bad = compose("export", overrides=[f"run={POLICY}", "format=tflite"])
+        with pytest.raises(ValueError, match="format must be one of"):
+            export_cli.run(bad)
