@@ -10,7 +10,7 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	# torch first: torchrl's compiled extension needs exactly this build (see shared notes)
 	$(BIN)/pip install -q torch==2.14.1
-	$(BIN)/pip install -q -e ".[dev,distributed]"
+	$(BIN)/pip install -q -e ".[dev,distributed,mavlink,onnx]"
 	touch $(STAMP)
 
 install: $(STAMP)
