@@ -34,8 +34,8 @@ def test_rebuilt_from_positions_equals_the_env_output(name, q, changes):
         pos = td.get(("agents", "position"))[0]
         alive = td.get(("agents", "alive"))[0, :, 0]
         if step:
-            tiles.mark(prev_pos, pos, alive & prev_alive)
-        fstep = torch.where(alive, -1, 6)
+            tiles.mark(prev_pos, pos, (alive & prev_alive).tolist())
+        fstep = torch.where(alive, -1, 6).tolist()
         ours = builder.build(pos, td.get(("agents", "velocity"))[0], alive, history,
                              tiles.tiles, step, fstep)
         for key in [("agents", "observation"), ("agents", "position"), ("agents", "velocity"),

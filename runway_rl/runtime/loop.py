@@ -16,7 +16,7 @@ gets a hold (``hold_repeats`` times: UDP is lossy), also on an exception or Ctrl
 that overruns skips the slots it missed (the vehicles keep their last command meanwhile,
 and the history says so). Decision latency per tick (receive -> observation -> policy ->
 send, wall seconds from ``time.perf_counter``) and tick jitter (wall s late) go to the
-flight log and ``latencies`` / ``jitters``.
+flight log (with the tick's CPU time, ``time.thread_time``) and ``latencies`` / ``jitters``.
 """
 
 from __future__ import annotations
@@ -71,8 +71,9 @@ class GuidanceLoop:
         self.history = torch.zeros(q, d, 2)  # own last D commands, oldest first, m/s²
         self.last_cmd = torch.zeros(q, 2)
         self.prev_pos = torch.zeros(q, 2)
-        self.prev_alive = torch.zeros(q, dtype=torch.bool)
-        self.failure_step = torch.full((q,), -1, dtype=torch.int64)
+        self.prev_alive = [False] * q
+        self.failure_step = [-1] * q  # step at which each quad was declared failed
+        self._deterministic = set_exploration_type(ExplorationType.DETERMINISTIC)
         self.phase = "waiting"
         self.step = -1  # dt slots since the mission started
         self.t_wait = None  # clock time the first quad was heard (s)
@@ -90,9 +91,10 @@ class GuidanceLoop:
         """One decision on a dummy world (first calls are slow), then the guidance's state
         is cleared: the first mission tick must not overrun."""
         q = self.cfg.n_agents
-        td = self.obs.build(torch.zeros(q, 2), torch.zeros(q, 2), torch.ones(q, dtype=torch.bool),
-                            self.history, self.tiles.tiles, 0, self.failure_step)
-        with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+        with torch.inference_mode(), self._deterministic:
+            td = self.obs.build(torch.zeros(q, 2), torch.zeros(q, 2),
+                                torch.ones(q, dtype=torch.bool), self.history, self.tiles.tiles,
+                                0, self.failure_step)
             self.guidance(td)
         if hasattr(self.guidance, "reset"):
             self.guidance.reset()
@@ -107,7 +109,7 @@ class GuidanceLoop:
         record (None while waiting for the quads, or once finished)."""
         if self.finished:
             return None
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         now = self.clock.now()
         sched = now if scheduled is None else scheduled
         fleet = self.fleet
@@ -126,51 +128,54 @@ class GuidanceLoop:
             self._start(now, sched)
         t_rx = time.perf_counter()
         slot = round((sched - self.t_start) / self.dt)
-        for _ in range(max(0, slot - self.step - 1)):  # skipped slots: last command kept
-            self._push_history(self.last_cmd)
-        self.step = slot
-
-        alive = torch.tensor(fleet.alive)
-        pos = torch.tensor([qd.pos for qd in fleet.quads], dtype=torch.float32)
-        vel = torch.tensor([qd.vel for qd in fleet.quads], dtype=torch.float32)
-        rejoined = torch.tensor([qd.rejoined for qd in fleet.quads])
-        for i in rejoined.nonzero().flatten().tolist():
-            self.history[i] = 0.0
-            self.failure_step[i] = -1
-        newly_failed = self.prev_alive & ~alive if self.step > 0 else ~alive
-        self.failure_step[newly_failed] = self.step
-        new_tiles = []
-        if self.step > 0:
-            working = alive & self.prev_alive
-            new_tiles = self.tiles.mark(self.prev_pos, pos, working)
-        td = self.obs.build(pos, vel, alive, self.history, self.tiles.tiles, self.step,
-                            self.failure_step)
-        t_obs = time.perf_counter()
-
+        alive_l = fleet.alive
+        q = len(alive_l)
         cmd = sent = None
-        if self.tiles.done:
-            self.solve_time = self.step * self.dt
-            self.end_reason = "inspected"
-        elif self.step >= self.max_steps:
-            self.end_reason = "max_steps"
-        elif not bool(alive.any()):
-            self.end_reason = "all_failed"
-        t_pol = t_obs
-        if not self.finished:
-            with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
-                out = self.guidance(td)
-            cmd = self._clip(out.get(ACTION).reshape(self.cfg.n_agents, 2))
-            t_pol = time.perf_counter()
-            sent = self._send(cmd, alive, now)
-            self._push_history(cmd)
+        with torch.inference_mode():
+            for _ in range(max(0, slot - self.step - 1)):  # skipped slots: last command kept
+                self._push_history(self.last_cmd)
+            self.step = slot
+            for qd in fleet.quads:
+                if qd.rejoined:  # a fresh start for its command history
+                    self.history[qd.index] = 0.0
+                    self.failure_step[qd.index] = -1
+            for i, (was, ok) in enumerate(zip(self.prev_alive, alive_l, strict=True)):
+                if not ok and (was or self.step == 0):
+                    self.failure_step[i] = self.step
+            kin = torch.tensor([qd.pos + qd.vel for qd in fleet.quads], dtype=torch.float32)
+            pos, vel = kin[:, :2], kin[:, 2:]
+            alive = torch.tensor(alive_l)
+            new_tiles = []
+            if self.step > 0:
+                working = [a and b for a, b in zip(alive_l, self.prev_alive, strict=True)]
+                new_tiles = self.tiles.mark(self.prev_pos, pos, working)
+            td = self.obs.build(pos, vel, alive, self.history, self.tiles.tiles, self.step,
+                                self.failure_step, self.tiles.done)
+            t_obs = time.perf_counter()
+            if self.tiles.done:
+                self.solve_time = self.step * self.dt
+                self.end_reason = "inspected"
+            elif self.step >= self.max_steps:
+                self.end_reason = "max_steps"
+            elif not any(alive_l):
+                self.end_reason = "all_failed"
+            t_pol = t_obs
+            if not self.finished:
+                with self._deterministic:
+                    out = self.guidance(td)
+                cmd = self._clip(out.get(ACTION).reshape(q, 2))
+                t_pol = time.perf_counter()
+                sent = self._send(cmd.tolist(), alive_l, now)
+                self._push_history(cmd)
+            self.prev_pos = pos if all(alive_l) else torch.where(alive.view(-1, 1), pos,
+                                                                 self.obs.park)
+        self.prev_alive = alive_l
         t_end = time.perf_counter()
-        latency = t_end - t0
+        latency, cpu = t_end - t0, time.thread_time() - c0
         if cmd is not None:
             self.latencies.append(latency)
-        self.prev_pos, self.prev_alive = torch.where(alive.view(-1, 1), pos,
-                                                     self.obs.park), alive
         rec = self._record(td, cmd, sent, new_tiles, len(received), bad0, latency, jitter,
-                           (t_rx - t0, t_obs - t_rx, t_pol - t_obs, t_end - t_pol))
+                           (t_rx - t0, t_obs - t_rx, t_pol - t_obs, t_end - t_pol), cpu)
         if self.flight_log is not None:
             self.flight_log.tick(rec)
         if self.finished:
@@ -185,13 +190,14 @@ class GuidanceLoop:
                  f" without quads {missing} (never heard)" if missing else "")
 
     def _clip(self, cmd: torch.Tensor) -> torch.Tensor:
-        bad = ~torch.isfinite(cmd)
-        if bool(bad.any()):
+        """Commands [Q, 2] within ±accel_max; NaN / inf become 0 (counted, logged)."""
+        a = self.cfg.accel_max
+        if not math.isfinite(float(cmd.sum())):  # one reduction; the full test if needed
+            bad = ~torch.isfinite(cmd)
             self.bad_commands += int(bad.any(-1).sum())
             log.error("guidance returned non-finite commands %s: sending 0 instead",
                       cmd.tolist())
             cmd = torch.where(bad, 0.0, cmd)
-        a = self.cfg.accel_max
         return cmd.to(torch.float32).clamp(-a, a)
 
     def _push_history(self, cmd: torch.Tensor) -> None:
@@ -202,18 +208,19 @@ class GuidanceLoop:
     def _address(self, i: int):
         return self.addresses[i] if self.addresses is not None else self.fleet.quads[i].addr
 
-    def _send(self, cmd: torch.Tensor, alive: torch.Tensor, now: float) -> list:
-        """Acceleration setpoints to the working quads, holds to those back but out."""
+    def _send(self, cmd: list, alive: list, now: float) -> list:
+        """Acceleration setpoints cmd [Q][2] (runway m/s²) to the working quads, in NED;
+        holds to those back but out. Returns what each quad was sent."""
         frame, ms = self.fleet.frame, round(now * 1000)
         sent: list = []
         for i, qd in enumerate(self.fleet.quads):
             addr = self._address(i)
-            kind = "accel" if bool(alive[i]) else ("hold" if qd.back else None)
+            kind = "accel" if alive[i] else ("hold" if qd.back else None)
             if kind is None or addr is None:
                 sent.append(None)
                 continue
             if kind == "accel":
-                an, ae = frame.vector_to_ned(float(cmd[i, 0]), float(cmd[i, 1]))
+                an, ae = frame.vector_to_ned(cmd[i][0], cmd[i][1])
                 sp = Setpoint(qd.sysid, ms, TYPE_MASK_ACCEL, (an, ae, 0.0), frame.down)
             else:
                 sp = Setpoint(qd.sysid, ms, TYPE_MASK_HOLD, (0.0, 0.0, 0.0), frame.down)
@@ -222,7 +229,8 @@ class GuidanceLoop:
         return sent
 
     # ------------------------------------------------------------------ record
-    def _record(self, td, cmd, sent, new_tiles, n_rx, bad0, latency, jitter, parts) -> dict:
+    def _record(self, td, cmd, sent, new_tiles, n_rx, bad0, latency, jitter, parts,
+                cpu) -> dict:
         fleet, s_w = self.fleet, self.cfg.tiles_wide
         bad = {r: n - bad0.get(r, 0) for r, n in fleet.bad.items() if n - bad0.get(r, 0)}
         return {
@@ -235,7 +243,8 @@ class GuidanceLoop:
             "sent": sent if sent is not None else [None] * len(fleet.quads),
             "new_tiles": [[i // s_w, i % s_w] for i in new_tiles],
             "tiles_left": self.tiles.n_left, "events": fleet.pop_events(),
-            "rx": n_rx, "bad": bad, "latency_ms": latency * 1e3, "jitter_ms": jitter * 1e3,
+            "rx": n_rx, "bad": bad, "latency_ms": latency * 1e3, "cpu_ms": cpu * 1e3,
+            "jitter_ms": jitter * 1e3,
             "parts_ms": [p * 1e3 for p in parts],
         }
 

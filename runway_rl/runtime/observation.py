@@ -27,31 +27,37 @@ class ObservationBuilder:
         self.cfg = env_cfg
         self.q, self.obs_dim = env.n_agents, env.obs_dim
         self.p_scale, self.park = env.p_scale, env.park
-        self._bq = torch.Size([1, self.q])
+        self._bq, self._b1 = torch.Size([1, self.q]), torch.Size([1])
 
     def build(self, pos: torch.Tensor, vel: torch.Tensor, alive: torch.Tensor,
               history: torch.Tensor | None, tiles: torch.Tensor, step: int,
-              failure_step: torch.Tensor) -> TensorDict:
+              failure_step, all_done: bool | None = None) -> TensorDict:
         """pos, vel [Q, 2] (m, m/s; ignored for quads not alive), alive [Q] bool, history
         [Q, D, 2] m/s² (own last D commands, oldest first), tiles [1, S_L·S_W] float 0/1,
-        step (ticks since the start), failure_step [Q] int64 (−1: working)."""
-        c = self.cfg
-        a = alive.view(1, self.q, 1)
-        pos = torch.where(a, pos.view(1, self.q, 2), self.park)
-        vel = torch.where(a, vel.view(1, self.q, 2), 0.0)
+        step (ticks since the start), failure_step Q ints (−1: working); all_done: whether
+        every tile is inspected, if the caller knows (else summed from tiles)."""
+        c, q = self.cfg, self.q
+        a = alive.view(1, q, 1)
+        pos, vel = pos.view(1, q, 2), vel.view(1, q, 2)
+        if not bool(alive.all()):
+            pos, vel = torch.where(a, pos, self.park), torch.where(a, vel, 0.0)
         hist = history.unsqueeze(0) if c.action_history and history is not None else None
         obs = build_observation(pos, vel, hist, tiles * 2 - 1, self.p_scale, c.vel_max,
                                 c.accel_max)
-        terminated = (tiles.sum(dim=1) >= tiles.shape[1]).view(1, 1)
-        truncated = torch.tensor([[step >= c.max_steps]]) & ~terminated
-        agents = TensorDict({"observation": obs, "position": pos, "velocity": vel,
-                             "alive": a.clone()}, batch_size=self._bq)
-        return TensorDict({"agents": agents,
-                           "inspected": tiles.bool().view(1, c.tiles_long, c.tiles_wide),
-                           "failure_step": failure_step.view(1, self.q).clone(),
-                           "step_count": torch.tensor([[step]], dtype=torch.int64),
-                           "done": terminated | truncated, "terminated": terminated,
-                           "truncated": truncated}, batch_size=[1])
+        done = bool(tiles.sum() >= tiles.shape[1]) if all_done is None else all_done
+        trunc = step >= c.max_steps and not done
+        terminated, truncated = torch.tensor([[done]]), torch.tensor([[trunc]])
+        # shapes hold by construction: skip TensorDict's per-entry checks, as the env does
+        agents = TensorDict._new_unsafe({"observation": obs, "position": pos.clone(),
+                                         "velocity": vel.clone(), "alive": a.clone()},
+                                        batch_size=self._bq)
+        return TensorDict._new_unsafe(
+            {"agents": agents, "inspected": tiles.bool().view(1, c.tiles_long, c.tiles_wide),
+             "failure_step": torch.tensor([list(failure_step)], dtype=torch.int64),
+             "step_count": torch.tensor([[step]], dtype=torch.int64),
+             "done": torch.tensor([[done or trunc]]), "terminated": terminated,
+             "truncated": truncated},
+            batch_size=self._b1)
 
 
 __all__ = ["ObservationBuilder"]

@@ -20,24 +20,32 @@ class TileMap:
     """Tile state of one world from the quads' segments (see module docstring)."""
 
     def __init__(self, env: RunwayInspectionEnv):
+        """Edges, mask and park point of ``env``; nothing inspected yet."""
         self.edges_x, self.edges_y = env.edges_x, env.edges_y
         self.mask = env.mask  # [S_L, S_W] bool
         self.park = env.park  # [2] m
         self.shape = tuple(env.mask.shape)
         self.n_cells = self.shape[0] * self.shape[1]
         self.tiles = (~env.mask).to(env.edges_x.dtype).reshape(1, -1).clone()
+        self.n_done = int(self.tiles.sum())  # tiles at 1 (inspected or outside the area)
 
-    def mark(self, p0: torch.Tensor, p1: torch.Tensor, working: torch.Tensor) -> list[int]:
-        """Mark the tiles touched by p0 -> p1 [Q, 2] m of the working [Q] (bool) quads.
-
-        Returns the flat indices (row-major over [S_L, S_W]) of the newly inspected tiles.
-        """
-        w = working.view(-1, 1)
-        p0 = torch.where(w, p0, self.park).unsqueeze(0)
-        p1 = torch.where(w, p1, self.park).unsqueeze(0)
-        before = self.tiles.clone()
-        inspect_tiles(self.tiles, transposed(p0), transposed(p1), self.edges_x, self.edges_y)
-        return (self.tiles[0] > before[0]).nonzero().flatten().tolist()
+    def mark(self, p0: torch.Tensor, p1: torch.Tensor, working) -> list[int]:
+        """Mark the tiles touched by p0 -> p1 [Q, 2] m of the working quads (``working``:
+        Q bools). Returns the flat indices (row-major over [S_L, S_W]) of the newly
+        inspected tiles."""
+        if not all(working):
+            w = torch.tensor(list(working)).view(-1, 1)
+            p0, p1 = torch.where(w, p0, self.park), torch.where(w, p1, self.park)
+        if self.n_done >= self.n_cells:
+            return []
+        old = self.tiles.clone()
+        inspect_tiles(self.tiles, transposed(p0.unsqueeze(0)), transposed(p1.unsqueeze(0)),
+                      self.edges_x, self.edges_y)
+        n_done = int(self.tiles.sum())
+        if n_done == self.n_done:
+            return []
+        self.n_done = n_done
+        return (self.tiles[0] > old[0]).nonzero().flatten().tolist()
 
     @property
     def inspected(self) -> torch.Tensor:
@@ -46,11 +54,11 @@ class TileMap:
 
     @property
     def done(self) -> bool:
-        return bool(self.tiles.sum() >= self.n_cells)
+        return self.n_done >= self.n_cells
 
     @property
     def n_left(self) -> int:
-        return int(self.n_cells - self.tiles.sum())
+        return self.n_cells - self.n_done
 
 
 __all__ = ["TileMap"]

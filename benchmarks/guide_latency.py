@@ -1,0 +1,195 @@
+"""Decision latency of the ground station per tick (not a test).
+
+Latency: receive (drain the UDP socket, check every packet) -> observation (tiles, the env's
+observation) -> policy -> send (one setpoint per quad), wall time per tick; jitter: how late
+each tick starts against its fixed-rate schedule. The loop is ``runtime.loop.GuidanceLoop``
+with its own ``run()`` pacing on a ``RealClock``; the vehicles (``SimVehicles``, the
+dynamics env) live in the same process and step in the loop's sleep, between ticks, so the
+tick itself runs alone on the pinned core (one core, one torch / onnxruntime thread).
+
+Policies: 2 quads the trained ``results/outdoor2q`` actor; 12 quads an untrained actor of
+the same architecture for the swarm12 task (latency does not depend on the weights; the
+state limits are opened so that its wandering quads are not rejected). A mission that ends
+starts again on the next evaluation world. ``--time-scale 10`` (default) ticks at 50 Hz
+instead of 5 Hz: the same work per tick, ten times the samples per minute.
+
+    OMP_NUM_THREADS=1 python benchmarks/guide_latency.py                     # prints a table
+    OMP_NUM_THREADS=1 python benchmarks/guide_latency.py --out benchmarks/results/guide_latency.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import json
+import os
+import platform
+import subprocess
+import sys
+from pathlib import Path
+
+
+def parse() -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--agents", type=int, nargs="+", default=[2, 12])
+    p.add_argument("--policies", nargs="+", default=["torch", "onnx"], choices=["torch", "onnx"])
+    p.add_argument("--transports", nargs="+", default=["json", "mavlink"],
+                   choices=["json", "mavlink"])
+    p.add_argument("--ticks", type=int, default=1500, help="decision ticks per configuration")
+    p.add_argument("--time-scale", type=float, default=10.0)
+    p.add_argument("--core", type=int, default=0, help="CPU core to pin to (-1: no pinning)")
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--out", type=Path, default=None, help="write the JSON record here")
+    return p.parse_args()
+
+
+class Records:
+    """A flight-log stand-in that keeps the tick records in memory."""
+
+    def __init__(self):
+        self.ticks = []
+
+    def tick(self, rec):
+        self.ticks.append(rec)
+
+    def end(self, summary):
+        pass
+
+
+class VehicleClock:
+    """RealClock whose sleeps first step the in-process vehicles (between two ticks)."""
+
+    def __init__(self, clock):
+        self.clock, self.time_scale, self.vehicles, self._stepped = clock, clock.time_scale, \
+            None, None
+
+    def now(self):
+        return self.clock.now()
+
+    def sleep_until(self, t):
+        if self.vehicles is not None and self._stepped != t:
+            self._stepped = t
+            self.vehicles.step()
+            self.vehicles.publish()
+        self.clock.sleep_until(t)
+
+
+def actor_for(q: int, policy: str):
+    import torch
+
+    from runway_rl.d4pg import make_actor
+    from runway_rl.envs import RunwayInspectionEnv, preset
+    from runway_rl.training.artifacts import load_policy
+
+    if q == 2:
+        actor, cfg = load_policy("results/outdoor2q")
+        label = "trained results/outdoor2q"
+    else:
+        cfg = preset("swarm12") if q == 12 else preset("outdoor", n_agents=q)
+        env = RunwayInspectionEnv(cfg, batch_size=1)
+        torch.manual_seed(0)
+        actor = make_actor(env.obs_dim, env.agent_action_spec, hidden=(400, 300))
+        label = "untrained, 400-300"
+    cfg = cfg.replace(dynamics="dynamics", max_steps=100_000)
+    if policy == "onnx":
+        from runway_rl.runtime.onnx_actor import OnnxActor, export_onnx
+
+        obs_dim = RunwayInspectionEnv(cfg, batch_size=1).obs_dim
+        actor = OnnxActor(export_onnx(actor, cfg, obs_dim))
+    return actor.eval(), cfg, label
+
+
+def pct(xs, p):
+    xs = sorted(xs)
+    return xs[min(len(xs) - 1, max(0, round(p / 100 * len(xs)) - 1))]
+
+
+def measure(q: int, policy: str, transport: str, ticks: int, time_scale: float) -> dict:
+    from runway_rl.evaluation.initial_conditions import initial_positions
+    from runway_rl.runtime.clock import RealClock
+    from runway_rl.runtime.loop import make_loop
+    from runway_rl.runtime.sim_vehicles import SimVehicles
+    from runway_rl.runtime.transport import make_ground_link
+
+    actor, cfg, label = actor_for(q, policy)
+    lat, jit, parts, world, overruns = [], [], [], 0, 0
+    while len(lat) < ticks:
+        clock = VehicleClock(RealClock(time_scale))
+        link = make_ground_link(transport)
+        rec = Records()
+        wide = q != 2  # the untrained swarm wanders off: take every state it sends
+        loop = make_loop(actor, cfg, link, clock, flight_log=rec,
+                         limits_position=[1e7, 1e7] if wide else None,
+                         limits_speed=1e4 if wide else None, failure_timeout=1e6 if wide
+                         else 1.0)
+        start = initial_positions(cfg, world + 1, 12345)[world]
+        vehicles = SimVehicles(cfg, link.address, start, clock, transport=transport)
+        clock.vehicles = vehicles
+        vehicles.publish()
+        try:
+            loop.run(max_ticks=ticks - len(lat) + 1)
+        finally:
+            link.close()
+            vehicles.close()
+        done = [r for r in rec.ticks if r["cmd"] is not None]
+        lat += [r["latency_ms"] for r in done]
+        jit += [r["jitter_ms"] for r in done]
+        parts += [r["parts_ms"] for r in done]
+        overruns += loop.overruns
+        world += 1
+    lat, jit, parts = lat[:ticks], jit[:ticks], parts[:ticks]
+    names = ("receive", "observation", "policy", "send")
+    return {"quads": q, "policy": policy, "transport": transport, "weights": label,
+            "ticks": len(lat), "missions": world, "overruns": overruns,
+            "latency_ms": {"p50": pct(lat, 50), "p99": pct(lat, 99), "max": max(lat)},
+            "jitter_ms": {"p50": pct(jit, 50), "p99": pct(jit, 99), "max": max(jit)},
+            "parts_p50_ms": {n: pct([p[i] for p in parts], 50) for i, n in enumerate(names)}}
+
+
+def machine() -> dict:
+    def run(cmd):
+        try:
+            return subprocess.run(cmd, capture_output=True, text=True, check=False).stdout
+        except OSError:
+            return ""
+
+    cpu = next((line.split(":", 1)[1].strip() for line in run(["lscpu"]).splitlines()
+                if line.startswith("Model name")), platform.processor())
+    return {"cpu": cpu, "cores": os.cpu_count(), "uptime": run(["uptime"]).strip(),
+            "python": platform.python_version(),
+            "date": dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")}
+
+
+def main() -> None:
+    args = parse()
+    if args.core >= 0 and hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {args.core})
+    import torch
+
+    torch.set_num_threads(args.threads)
+    info = machine()
+    print(f"{info['cpu']}, {info['cores']} cores; pinned to core {args.core}; load: "
+          f"{info['uptime']}")
+    rows = []
+    print(f"{'Q':>3} {'policy':6} {'link':8} {'p50 ms':>7} {'p99 ms':>7} {'max ms':>7} "
+          f"{'jit p50':>7} {'jit p99':>7}  p50 parts: rx / obs / policy / tx (ms)")
+    for q in args.agents:
+        for policy in args.policies:
+            for transport in args.transports:
+                r = measure(q, policy, transport, args.ticks, args.time_scale)
+                rows.append(r)
+                la, ji, pa = r["latency_ms"], r["jitter_ms"], r["parts_p50_ms"]
+                print(f"{q:>3} {policy:6} {transport:8} {la['p50']:7.3f} {la['p99']:7.3f} "
+                      f"{la['max']:7.2f} {ji['p50']:7.3f} {ji['p99']:7.3f}  "
+                      + " / ".join(f"{v:.3f}" for v in pa.values()), flush=True)
+    info["uptime_after"] = machine()["uptime"]
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps({"machine": info, "command": " ".join(sys.argv),
+                                        "time_scale": args.time_scale, "core": args.core,
+                                        "threads": args.threads, "rows": rows}, indent=2))
+        print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
