@@ -10,7 +10,7 @@ from runway_rl.envs.geometry import shape_mask, tile_edges
 
 
 @pytest.mark.parametrize("name, geom", [
-    # preset: (L m, W m, S_L, S_W, a_max m/s², v_max m/s, max steps)  — PAPER.md scenario table
+    # task: (L m, W m, S_L, S_W, a_max m/s², v_max m/s, max steps) — docs/paper.md "Scenarios"
     ("indoor", (4.0, 4.0, 8, 4, 2.0, 4.0, 300)),
     ("outdoor", (124.0, 12.5, 8, 4, 2.5, 5.0, 500)),
     ("grid4x", (124.0, 12.5, 16, 8, 2.5, 5.0, 1000)),

@@ -1,6 +1,6 @@
 """Planar motion of the quadrotors over one time step, batched over [..., 2].
 
-Two models (paper Sec. 2 / PAPER.md "Dynamics"):
+Two models (paper Sec. 2 / docs/paper.md "Dynamics"):
 
 * ``kinematics_step``: ideal controller, the applied acceleration is integrated exactly
   (double integrator) with each velocity component clipped to ±v_max. The clip is
