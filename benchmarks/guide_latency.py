@@ -1,8 +1,9 @@
 """Decision latency of the ground station per tick (not a test).
 
 Latency: receive (drain the UDP socket, check every packet) -> observation (tiles, the env's
-observation) -> policy -> send (one setpoint per quad), wall time per tick; jitter: how late
-each tick starts against its fixed-rate schedule. The loop is ``runtime.loop.GuidanceLoop``
+observation) -> policy -> send (one setpoint per quad), wall time per tick, and the tick's
+CPU time (``time.thread_time``: what it costs without the other processes sharing the
+core); jitter: how late each tick starts against its fixed-rate schedule. The loop is ``runtime.loop.GuidanceLoop``
 with its own ``run()`` pacing on a ``RealClock``; the vehicles (``SimVehicles``, the
 dynamics env) live in the same process and step in the loop's sleep, between ticks, so the
 tick itself runs alone on the pinned core (one core, one torch / onnxruntime thread).
@@ -112,7 +113,7 @@ def measure(q: int, policy: str, transport: str, ticks: int, time_scale: float) 
     from runway_rl.runtime.transport import make_ground_link
 
     actor, cfg, label = actor_for(q, policy)
-    lat, jit, parts, world, overruns = [], [], [], 0, 0
+    lat, cpu, jit, parts, world, overruns = [], [], [], [], 0, 0
     while len(lat) < ticks:
         clock = VehicleClock(RealClock(time_scale))
         link = make_ground_link(transport)
@@ -133,15 +134,17 @@ def measure(q: int, policy: str, transport: str, ticks: int, time_scale: float) 
             vehicles.close()
         done = [r for r in rec.ticks if r["cmd"] is not None]
         lat += [r["latency_ms"] for r in done]
+        cpu += [r["cpu_ms"] for r in done]
         jit += [r["jitter_ms"] for r in done]
         parts += [r["parts_ms"] for r in done]
         overruns += loop.overruns
         world += 1
-    lat, jit, parts = lat[:ticks], jit[:ticks], parts[:ticks]
+    lat, cpu, jit, parts = lat[:ticks], cpu[:ticks], jit[:ticks], parts[:ticks]
     names = ("receive", "observation", "policy", "send")
     return {"quads": q, "policy": policy, "transport": transport, "weights": label,
             "ticks": len(lat), "missions": world, "overruns": overruns,
             "latency_ms": {"p50": pct(lat, 50), "p99": pct(lat, 99), "max": max(lat)},
+            "cpu_ms": {"p50": pct(cpu, 50), "p99": pct(cpu, 99)},
             "jitter_ms": {"p50": pct(jit, 50), "p99": pct(jit, 99), "max": max(jit)},
             "parts_p50_ms": {n: pct([p[i] for p in parts], 50) for i, n in enumerate(names)}}
 
@@ -172,15 +175,18 @@ def main() -> None:
           f"{info['uptime']}")
     rows = []
     print(f"{'Q':>3} {'policy':6} {'link':8} {'p50 ms':>7} {'p99 ms':>7} {'max ms':>7} "
-          f"{'jit p50':>7} {'jit p99':>7}  p50 parts: rx / obs / policy / tx (ms)")
+          f"{'cpu p50':>7} {'cpu p99':>7} {'jit p50':>7} {'jit p99':>7}  "
+          "p50 parts: rx / obs / policy / tx (ms)")
     for q in args.agents:
         for policy in args.policies:
             for transport in args.transports:
                 r = measure(q, policy, transport, args.ticks, args.time_scale)
                 rows.append(r)
-                la, ji, pa = r["latency_ms"], r["jitter_ms"], r["parts_p50_ms"]
+                la, cp, ji = r["latency_ms"], r["cpu_ms"], r["jitter_ms"]
+                pa = r["parts_p50_ms"]
                 print(f"{q:>3} {policy:6} {transport:8} {la['p50']:7.3f} {la['p99']:7.3f} "
-                      f"{la['max']:7.2f} {ji['p50']:7.3f} {ji['p99']:7.3f}  "
+                      f"{la['max']:7.2f} {cp['p50']:7.3f} {cp['p99']:7.3f} {ji['p50']:7.3f} "
+                      f"{ji['p99']:7.3f}  "
                       + " / ".join(f"{v:.3f}" for v in pa.values()), flush=True)
     info["uptime_after"] = machine()["uptime"]
     if args.out is not None:

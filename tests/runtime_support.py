@@ -3,6 +3,9 @@ references (not a test module)."""
 
 from __future__ import annotations
 
+import functools
+from pathlib import Path
+
 import torch
 from tensordict.nn import TensorDictModuleBase
 
@@ -18,7 +21,9 @@ from runway_rl.runtime.sim_vehicles import SimVehicles
 from runway_rl.runtime.transport import make_ground_link
 
 SEED = 12345  # eval.seed: the evaluation worlds
-POLICY = "results/outdoor2q"
+POLICY = str(Path(__file__).resolve().parents[1] / "results" / "outdoor2q")
+FAIL_AT = 20.0  # s: quad 0 fails
+TIMEOUT = 1.0  # s: failure_timeout
 
 
 def outdoor2q():
@@ -110,3 +115,34 @@ def reference(guidance, cfg, start, fail_at=None, seen_late: int | None = None):
 def inspect_times_equal(a, b) -> bool:
     """Whether two flights inspected every tile at the same time (NaN = never)."""
     return bool(torch.equal(a.inspect_time.nan_to_num(-1), b.inspect_time.nan_to_num(-1)))
+
+
+@functools.lru_cache(maxsize=1)
+def trained():
+    """(actor, dynamics-mode task) of the committed 2Q policy."""
+    from runway_rl.training.artifacts import load_policy
+
+    actor, cfg = load_policy(POLICY)
+    return actor.eval(), cfg.replace(dynamics="dynamics")
+
+
+@functools.lru_cache(maxsize=1)
+def learned_world(n: int = 16) -> int:
+    """The first evaluation world the committed policy finishes in-process, without and
+    with quad 0 failing at FAIL_AT s (seen at once, and seen TIMEOUT late). Chosen here,
+    not hard-coded: the policy is retrained from time to time (its success with the
+    failure is ~61 %)."""
+    actor, cfg = trained()
+    starts = initial_positions(cfg, n, SEED)
+    fail = torch.full((n, cfg.n_agents), -1, dtype=torch.long)
+    fail[:, 0] = round(FAIL_AT / cfg.dt)
+    ok = ~record_flight(cfg, actor, starts).done_time.isnan()
+    ok &= ~record_flight(cfg, actor, starts, fail).done_time.isnan()
+    delay = round(TIMEOUT / cfg.dt)
+    for w in ok.nonzero().flatten().tolist():  # batch-1 flights are the runtime's
+        if all(not bool(reference(actor, cfg, starts[w], fail_at=f, seen_late=d)
+                        .done_time.isnan().any())
+               for f, d in ((None, None), (FAIL_AT, None), (FAIL_AT, delay))):
+            return w
+    raise AssertionError(f"the committed policy finishes none of the first {n} worlds "
+                         "with and without the failure")

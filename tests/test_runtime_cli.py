@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 from hydra import compose, initialize_config_dir
-from runtime_support import outdoor2q, start_of
+from runtime_support import outdoor2q, reference, start_of
 
 from runway_rl.runtime.clock import RealClock
 from runway_rl.runtime.flight_log import main as plot_log
@@ -31,7 +31,8 @@ def _compose(name, overrides):
 
 def test_guide_cli_flies_sitl_vehicles_in_accelerated_real_time(tmp_path):
     """Two processes, one wall clock each, 10x real time: the planner's outdoor 2Q
-    inspection of world 15 (26.4 s in-process) completes; the vehicles end held."""
+    inspection of world 15 completes about when it does in-process; the vehicles end
+    held."""
     log = tmp_path / "flight.jsonl"
     env = {**os.environ, "OMP_NUM_THREADS": "1", "HYDRA_FULL_ERROR": "1"}
     proc = subprocess.Popen(
@@ -67,7 +68,11 @@ def test_guide_cli_flies_sitl_vehicles_in_accelerated_real_time(tmp_path):
     # jitter (ms, under load) of the vehicles' step, it decides on the state of one step
     # earlier or its command misses that step (one step more delay than the planner
     # predicts); the lockstep tests compare exactly, this one checks the processes
-    assert summary["solve_time"] == pytest.approx(26.4, abs=3.0)
+    from runway_rl.guidance import make_guidance
+
+    in_process = float(reference(make_guidance("planner", cfg), cfg, start_of(cfg, 15))
+                       .done_time[0])
+    assert summary["solve_time"] == pytest.approx(in_process, abs=3.0)
     assert summary["bad_total"] == 0
     vehicles.take_setpoints()
     assert all(vehicles.holding)  # the hold on exit reached every quad
