@@ -23,12 +23,14 @@ import hydra
 from omegaconf import DictConfig, OmegaConf
 
 from runway_rl.envs import RunwayConfig
+from runway_rl.envs.config import DYNAMICS
 from runway_rl.evaluation.cli_config import GUIDANCE_CHOICES
 from runway_rl.evaluation.harness import evaluate
 from runway_rl.evaluation.initial_conditions import parse_failure
 from runway_rl.reporting.paper import paper_row, paper_times
 from runway_rl.reporting.records import read_json, write_json
 from runway_rl.reporting.tables import EVAL_COLUMNS, eval_row, markdown_table
+from runway_rl.training.validate import ConfigError
 
 log = logging.getLogger("runway_rl.evaluate")
 
@@ -37,15 +39,19 @@ def load_guidance(cfg: DictConfig):
     """(guidance module, env config) for ``cfg.guidance``."""
     name = cfg.guidance
     if name not in GUIDANCE_CHOICES:
-        raise ValueError(f"guidance must be one of {list(GUIDANCE_CHOICES)}, got {name!r}")
+        raise ConfigError(f"guidance must be one of {list(GUIDANCE_CHOICES)}, got {name!r}")
     if name == "learned":
         src = cfg.checkpoint or cfg.run
         if src is None:
-            raise ValueError("guidance=learned needs run=<run directory> or "
-                             "checkpoint=<policy file or checkpoint>")
+            raise ConfigError("guidance=learned needs run=<run directory> or "
+                              "checkpoint=<policy file or checkpoint>")
         from runway_rl.training.artifacts import load_policy
 
-        return load_policy(src)
+        try:
+            return load_policy(src)
+        except FileNotFoundError as err:
+            key = "checkpoint" if cfg.checkpoint else "run"
+            raise ConfigError(f"{key}={src}: {err}") from None
     from runway_rl.guidance import make_guidance
     from runway_rl.training.validate import env_config
 
@@ -79,18 +85,24 @@ def run(cfg: DictConfig, out_dir: Path | None = None) -> dict:
     is unset, ``out_dir`` (the CLI passes Hydra's output dir); returns the JSON document."""
     out = Path(cfg.out) if cfg.out else out_dir
     if out is None:
-        raise ValueError("out=<directory> is needed outside the CLI (where Hydra's output "
+        raise ConfigError("out=<directory> is needed outside the CLI (where Hydra's output "
                          "directory is the default)")
     guidance, env_cfg = load_guidance(cfg)
     name = case_name(cfg)
     if not isinstance(env_cfg, RunwayConfig):
-        raise ValueError(f"expected a RunwayConfig, got {type(env_cfg).__name__}")
+        raise TypeError(f"expected a RunwayConfig, got {type(env_cfg).__name__}")
     raw = cfg.failure
-    failure = parse_failure(OmegaConf.to_container(raw) if OmegaConf.is_config(raw) else raw,
-                            env_cfg)
+    try:
+        failure = parse_failure(OmegaConf.to_container(raw) if OmegaConf.is_config(raw)
+                                else raw, env_cfg)
+    except ValueError as err:
+        raise ConfigError(f"failure={raw}: {err}") from None
     modes = list(cfg.modes)
     if not modes:
-        raise ValueError("modes must list at least one of kinematics, dynamics")
+        raise ConfigError("modes must list at least one of kinematics, dynamics")
+    bad = [m for m in modes if m not in DYNAMICS]
+    if bad:
+        raise ConfigError(f"modes must be a list of {list(DYNAMICS)}, got {modes}")
     from runway_rl.training.devices import resolve_device
 
     device = resolve_device(cfg.device)
@@ -133,4 +145,6 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from runway_rl.cli import run_hydra
+
+    run_hydra(main)  # a configuration error: one line on stderr, exit status 2

@@ -8,11 +8,11 @@ Without ``--run`` the baseline flies the outdoor2q experiment's task.
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import torch
 
+from runway_rl.cli import ArgumentParser, run_argparse
 from runway_rl.evaluation.initial_conditions import initial_positions
 from runway_rl.experiments import experiment_env
 from runway_rl.reporting.animation import animate_flight
@@ -21,7 +21,7 @@ from runway_rl.reporting.record import record_flight
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description="Animate a flight (GIF)")
+    ap = ArgumentParser(description="Animate a flight (GIF)")
     ap.add_argument("--run", type=Path, default=None, help="trained run dir or results/NAME")
     ap.add_argument("--guidance", default="planner", help="baseline when no --run is given")
     ap.add_argument("--fail-at", type=float, default=8.0, help="quad 0 fails at (s); <0: never")
@@ -47,4 +47,4 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_argparse(main)  # a bad argument or input: one line on stderr, exit status 2

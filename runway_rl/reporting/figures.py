@@ -10,11 +10,12 @@ for each trained policy (and ``_failure<T>s``, quad 0 failing mid-flight, for mu
 
 from __future__ import annotations
 
-import argparse
+import math
 from pathlib import Path
 
 import torch
 
+from runway_rl.cli import ArgumentParser, run_argparse
 from runway_rl.envs import RunwayConfig
 from runway_rl.envs.worlds import scripted_failures
 from runway_rl.evaluation.initial_conditions import initial_positions
@@ -64,7 +65,7 @@ def failure_time(nominal_solve_s: float, dt: float, paper_s: float = 20.0) -> fl
     """When quad 0 fails in a trajectory figure, s: the paper's 20 s, or — when the
     failure-free flight ends before ~1.5x that — 40 % of its solve time in whole seconds
     (at least one step), so the figure always shows a failure mid-flight."""
-    if nominal_solve_s != nominal_solve_s or nominal_solve_s > 1.5 * paper_s:  # NaN: unsolved
+    if math.isnan(nominal_solve_s) or nominal_solve_s > 1.5 * paper_s:  # NaN: unsolved
         return paper_s
     return max(float(round(0.4 * nominal_solve_s)), dt)
 
@@ -102,7 +103,7 @@ def build_all(results: Path, out: Path, baselines: bool = True) -> list[Path]:
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--results", type=Path, default=Path("results"))
     ap.add_argument("--out", type=Path, default=Path("figures"))
     ap.add_argument("--no-baselines", action="store_true")
@@ -113,4 +114,4 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_argparse(main)  # a bad argument or input: one line on stderr, exit status 2

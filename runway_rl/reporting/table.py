@@ -10,9 +10,9 @@ with a failure); the last column names the paper row.
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
+from runway_rl.cli import ArgumentParser, run_argparse
 from runway_rl.reporting.paper import TABLE1, paper_row
 from runway_rl.reporting.records import read_json
 from runway_rl.reporting.tables import num, write_table
@@ -54,7 +54,7 @@ def collect(results: Path) -> list[list[str]]:
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description="Rebuild Table 1 from results/")
+    ap = ArgumentParser(description="Rebuild Table 1 from results/")
     ap.add_argument("--results", type=Path, default=Path("results"))
     ap.add_argument("--out", type=Path, default=Path("figures"))
     args = ap.parse_args(argv)
@@ -69,4 +69,4 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_argparse(main)  # a bad argument or input: one line on stderr, exit status 2

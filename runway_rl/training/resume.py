@@ -65,6 +65,9 @@ def prepare_run(cfg: DictConfig, overrides: list[str] | None = None,
         with open_dict(merged):
             merged.resume = str(path)
         return merged, path, True
+    from runway_rl.training.validate import validate_config
+
+    validate_config(cfg)  # a bad value stops here, before a run directory is written
     run_dir = Path(run_dir) if run_dir is not None else _output_dir()
     run_dir.mkdir(parents=True, exist_ok=True)
     if (run_dir / "checkpoints").exists():
