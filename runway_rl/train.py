@@ -27,8 +27,13 @@ from runway_rl.evaluation.harness import evaluate
 from runway_rl.training import artifacts, schema  # noqa: F401  (schema registers base_train)
 from runway_rl.training.best_policy import BestPolicy
 from runway_rl.training.build import Run, build_run
-from runway_rl.training.collector import (dead_workers, default_workers, make_collector,
-                                          shutdown_collector)
+from runway_rl.training.collector import (
+    dead_workers,
+    default_workers,
+    make_collector,
+    push_weights,
+    shutdown_collector,
+)
 from runway_rl.training.interrupt import GracefulStop, StopRequested, workers_ignore_sigint
 from runway_rl.training.loggers import RunLogger
 from runway_rl.training.resume import prepare_run
@@ -179,8 +184,8 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False, parts: Run | Non
                 if dead:  # pushing weights to a dead worker would wait for its ack forever
                     raise stopped(None, f"worker(s) {dead} died")
                 try:
-                    collector.update_policy_weights_()
-                except Exception as err:  # noqa: BLE001 - e.g. a Ray actor that died
+                    push_weights(collector)  # bounded: never waits on a dead worker's ack
+                except Exception as err:  # e.g. a Ray actor that died, a push that timed out
                     raise stopped(err, f"weight push failed ({type(err).__name__}: {err})"
                                   ) from err
                 bar.update(c["updates"] - bar.n)

@@ -3,14 +3,18 @@
 Backends (``collector.backend``): ``local`` uses TorchRL's ``MultiSyncCollector``
 (``collector.sync=true``: workers wait while the learner updates — reproducible) or
 ``MultiAsyncCollector`` (each worker collects its next batch while the learner trains).
-The policy's weights live in shared memory on CPU; the learner still calls
-``collector.update_policy_weights_()`` after each round of updates so that other
-devices/backends receive them through TorchRL's weight-update API.
+The policy's weights live in shared memory on CPU; the learner still pushes them
+after each round of updates (``push_weights``: TorchRL's ``update_policy_weights_``
+with a bounded wait) so that other devices/backends receive them through TorchRL's
+weight-update API.
 """
 
 from __future__ import annotations
 
 import os
+import signal
+import threading
+import time
 
 import torch
 from torchrl.collectors import MultiAsyncCollector, MultiSyncCollector
@@ -26,9 +30,55 @@ def default_workers() -> int:
 
 
 def dead_workers(collector) -> list[str]:
-    """Worker processes of a local collector that are no longer alive (with exit codes)."""
+    """Worker processes of a local collector that are no longer alive (with exit codes).
+
+    Reads TorchRL's ``collector.procs`` (the multi-process collectors' list of
+    ``multiprocessing.Process``; tests/test_torchrl_internals.py checks it still exists).
+    """
     return [f"{p.name} (pid {p.pid}, exit code {p.exitcode})"
             for p in getattr(collector, "procs", []) if not p.is_alive()]
+
+
+WEIGHT_PUSH_TIMEOUT_S = 60.0  # a push takes milliseconds; this is for a stuck worker
+
+
+class WeightPushTimeout(RuntimeError):
+    """The workers did not acknowledge a weight push in time (or died while it waited)."""
+
+
+def push_weights(collector, timeout_s: float = WEIGHT_PUSH_TIMEOUT_S,
+                 poll_s: float = 0.05) -> None:
+    """``collector.update_policy_weights_()`` that cannot hang.
+
+    TorchRL's shared-memory weight sync (``SharedMemWeightSyncScheme.send``) waits for
+    every worker's acknowledgement on a queue with no timeout: a worker that dies
+    between the learner's liveness check and the push blocks the learner forever. The
+    push runs in a helper thread; this waits at most ``timeout_s`` s, checking the
+    workers every ``poll_s`` s, and raises ``WeightPushTimeout`` (naming the dead
+    workers, if any) instead of waiting on. An error of the push itself is re-raised.
+    """
+    done, errors = threading.Event(), []
+
+    def push() -> None:
+        try:
+            collector.update_policy_weights_()
+        except BaseException as err:  # noqa: BLE001 - handed to the waiting thread
+            errors.append(err)
+        finally:
+            done.set()
+
+    threading.Thread(target=push, name="runway-weight-push", daemon=True).start()
+    deadline = time.monotonic() + timeout_s
+    while not done.wait(poll_s):
+        dead = dead_workers(collector)
+        if dead:
+            raise WeightPushTimeout(f"worker(s) {dead} died while the weight push waited "
+                                    "for their acknowledgement")
+        if time.monotonic() > deadline:
+            raise WeightPushTimeout(f"no acknowledgement of the weight push within "
+                                    f"{timeout_s:g} s (a worker is stuck)")
+    if errors:
+        raise errors[0]
 
 
 def check_collector(backend: str, workers: int, envs_per_worker: int, frames_per_batch: int,
@@ -63,6 +113,8 @@ class _EnvFactory:
 
     def __call__(self) -> RunwayInspectionEnv:
         torch.set_num_threads(self.threads)
+        if threading.current_thread() is threading.main_thread():  # the learner stops us
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
         return make_env(self.env_cfg, self.batch_size, self.seed)
 
 
@@ -82,7 +134,7 @@ def make_collector(env_cfg: RunwayConfig, policy, *, workers: int, envs_per_work
         return make_ray_collector(factories, policy, frames_per_batch=frames_per_batch,
                                   sync=sync, total_frames=total_frames, seed=seed, **(ray or {}))
     cls = MultiSyncCollector if sync else MultiAsyncCollector
-    kwargs = dict(cat_results=0) if sync else {}
+    kwargs = {"cat_results": 0} if sync else {}
     collector = cls(
         factories, policy,
         frames_per_batch=frames_per_batch if not sync else frames_per_batch * workers,
@@ -114,7 +166,7 @@ def make_ray_collector(factories, policy, *, frames_per_batch: int, sync: bool,
     from torchrl.collectors import Collector
 
     init = {"address": address} if address else {
-        "num_cpus": max(1, int(round(num_cpus_per_worker * len(factories)))),
+        "num_cpus": max(1, round(num_cpus_per_worker * len(factories))),
         "include_dashboard": False, "log_to_driver": False}
     collector = RayCollector(
         factories, policy, collector_class=Collector,
