@@ -6,13 +6,12 @@ from __future__ import annotations
 import json
 
 import torch
-from hydra import compose, initialize_config_dir
+from conftest import run_config
 
 from runway_rl.envs.config import preset
 from runway_rl.training.artifacts import PolicyArtefact
 from runway_rl.training.best_policy import BEST_JSON, BEST_POLICY, BestPolicy
-from runway_rl.training.resume import prepare_run
-from tests.test_train import CONF, TINY
+from runway_rl.training.checkpoint import load_checkpoint
 
 
 def _actor(value: float):
@@ -32,7 +31,7 @@ def test_only_a_better_score_replaces_the_best_and_it_survives_a_restart(tmp_pat
     art = PolicyArtefact(preset("indoor", n_agents=1), (8,), "relu")
     best = BestPolicy(tmp_path, art)
     assert best.info is None and not best.load_into(_actor(0.0)[0])
-    a1, env_cfg = _actor(1.0)
+    a1, _ = _actor(1.0)
     assert best.offer(a1, {"success_rate": 0.5, "mean_return": 10.0}, 100, "online")
     a2, _ = _actor(2.0)
     # lower success loses even with a higher return; equal score does not replace
@@ -49,32 +48,21 @@ def test_only_a_better_score_replaces_the_best_and_it_survives_a_restart(tmp_pat
     assert not list(tmp_path.glob("*.tmp"))
 
 
-def _train_tiny(tmp_path, select: str):
-    """A tiny training run with ``eval.select=select``: (config, run dir, its eval.json)."""
-    from runway_rl.train import train
-
-    with initialize_config_dir(config_dir=CONF, version_base=None):
-        cfg = compose(config_name="config", overrides=[*TINY, f"eval.select={select}"])
-    cfg, run, _ = prepare_run(cfg, run_dir=tmp_path / "run")
-    train(cfg, run)
-    return cfg, run, json.loads((run / "eval.json").read_text())
-
-
-def test_select_best_exports_the_best_and_reports_on_other_worlds(tmp_path):
+def test_select_best_exports_the_best_and_reports_on_other_worlds(tiny_run):
     from runway_rl.train import run_evaluation
     from runway_rl.training.artifacts import load_policy
 
-    cfg, run, doc = _train_tiny(tmp_path, "best")
-    info = json.loads((run / BEST_JSON).read_text())
+    cfg, doc = run_config(tiny_run), json.loads((tiny_run / "eval.json").read_text())
+    info = json.loads((tiny_run / BEST_JSON).read_text())
     assert doc["selected"]["policy"] == "best" and doc["selected"]["updates"] == info["updates"]
     assert info["updates"] in (0, 10, 20) and info["actor"] in ("online", "target")
     assert set(doc["final_weights_results"]) == set(doc["results"])
-    best_blob = torch.load(run / BEST_POLICY, weights_only=False)
-    policy_blob = torch.load(run / "policy.pt", weights_only=False)
+    best_blob = torch.load(tiny_run / BEST_POLICY, weights_only=False)
+    policy_blob = torch.load(tiny_run / "policy.pt", weights_only=False)
     for k, v in best_blob["actor"].items():
         assert torch.equal(v, policy_blob["actor"][k]), k
     # the curve's rows are on the curve_seed worlds, the reported ones on eval.seed worlds
-    actor, env_cfg = load_policy(run)
+    actor, env_cfg = load_policy(tiny_run)
     rep = run_evaluation(actor, env_cfg, cfg, cfg.eval.final_n_worlds, "dynamics", None)
     assert rep["mean_return"] == doc["results"]["dynamics"]["mean_return"]
     sel = run_evaluation(actor, env_cfg, cfg, cfg.eval.n_worlds, seed=cfg.eval.curve_seed)
@@ -82,7 +70,10 @@ def test_select_best_exports_the_best_and_reports_on_other_worlds(tmp_path):
     assert sel["mean_return"] == info["mean_return"]
 
 
-def test_select_final_keeps_the_last_weights(tmp_path):
-    _, _, doc = _train_tiny(tmp_path, "final")
+def test_select_final_keeps_the_last_weights(final_run):
+    _, run, doc = final_run
     assert doc["selected"] == {"policy": "final", "updates": 20}
     assert "final_weights_results" not in doc
+    last = load_checkpoint(run)["actor"]  # the weights the run ended with
+    exported = torch.load(run / "policy.pt", weights_only=False)["actor"]
+    assert all(torch.equal(v, last[k]) for k, v in exported.items())

@@ -1,25 +1,15 @@
-"""Every experiment composes and validates; bad overrides fail naming the key."""
-
-from pathlib import Path
+"""Every experiment composes, validates and trains; bad overrides fail naming the key;
+``load_experiment`` is where every other part of the project gets its tasks."""
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
-from hydra.errors import ConfigCompositionException
-from omegaconf.errors import ConfigKeyError, ValidationError
+from conftest import compose as _compose
 
-import runway_rl.training.schema  # noqa: F401  (registers the typed schema)
-from runway_rl.d4pg.networks import LOGITS_KEY
-from runway_rl.envs import RunwayInspectionEnv
+from runway_rl.envs import RunwayInspectionEnv, preset
+from runway_rl.experiments import experiment_env, experiment_names, load_experiment
 from runway_rl.training.validate import ConfigError, support_bounds, validate_config
 
-CONF = str(Path(__file__).resolve().parents[1] / "conf")
-EXPERIMENTS = sorted(p.stem for p in (Path(CONF) / "experiment").glob("*.yaml"))
-
-
-def _compose(*overrides):
-    with initialize_config_dir(config_dir=CONF, version_base=None):
-        return compose(config_name="config", overrides=list(overrides))
+EXPERIMENTS = experiment_names()
 
 
 def test_all_paper_studies_exist():
@@ -41,43 +31,42 @@ def test_experiment_composes_and_builds_env(name):
 
 
 @pytest.mark.parametrize("name", EXPERIMENTS)
-def test_experiment_builds_its_networks(name, tmp_path):
-    """The training's own builder: actor and critic fit the experiment's observation."""
-    from runway_rl.train import build_components
+def test_experiment_trains_evaluates_and_checkpoints(name, tmp_path):
+    """The training's own builder on each experiment's task (its networks at full size):
+    n-step transitions of a rollout fill the replay, one learner step, a short
+    evaluation, a checkpoint that a resume reads back."""
+    from runway_rl.train import run_evaluation
+    from runway_rl.training.build import build_run
 
-    cfg = _compose(f"+experiment={name}", "replay.capacity=1000", "logger.wandb.enabled=false")
-    parts = build_components(cfg, tmp_path)
-    td = RunwayInspectionEnv(parts.env_cfg, batch_size=3, seed=0).reset()
-    out = parts.actor(td)
-    action = out["agents", "action"]
-    assert action.shape == (3, parts.env_cfg.n_agents, 2)
-    assert torch.isfinite(action).all() and (action.abs() <= parts.env_cfg.accel_max).all()
-    loss = parts.learner.loss
-    with loss.critic_network_params.to_module(loss.critic_network):
-        logits = loss.critic_network(out)[LOGITS_KEY]
-    assert logits.shape == (3, parts.env_cfg.n_agents, cfg.algo.n_atoms)
+    cfg = _compose(f"+experiment={name}", "replay.capacity=1000", "algo.batch_size=8",
+                   "logger.wandb.enabled=false", "env.max_steps=8")
+    run = build_run(cfg, tmp_path)
+    q, accel_max = run.env_cfg.n_agents, run.env_cfg.accel_max
+    with torch.no_grad():  # as in the collectors
+        rollout = RunwayInspectionEnv(run.env_cfg, batch_size=3, seed=0).rollout(
+            8, run.explore, break_when_any_done=False)
+    action = rollout["agents", "action"]
+    assert action.shape == (3, 8, q, 2) and (action.abs() <= accel_max).all()
+    run.replay.extend(run.builder(rollout))
+    metrics = run.learner.step(run.replay)
+    assert all(torch.isfinite(v).all() for v in metrics.values()), metrics
+    stats = run_evaluation(run.actor, run.env_cfg, cfg, 2, "dynamics")
+    assert stats["n_worlds"] == 2 and 0.0 <= stats["success_rate"] <= 1.0
+    run.counters["updates"] = 1
+    run.checkpoint()
+    again = build_run(cfg, tmp_path, resume=True)
+    assert again.counters["updates"] == 1 and len(again.replay) == len(run.replay) > 0
 
 
-# grid (larger area), swarm (obs grows with Q), shape (mask), delay + history, off-area penalty
-SMOKE = ["grid9x", "swarm5", "shape_l", "delay", "outdoor2qep"]
-
-
-@pytest.mark.parametrize("name", SMOKE)
-def test_one_update_smoke_run(name, tmp_path):
-    from runway_rl.train import train
-    from runway_rl.training.resume import prepare_run
-
-    cfg = _compose(
-        f"+experiment={name}", "collector.workers=1", "collector.envs_per_worker=4",
-        "collector.frames_per_batch=16", "replay.warmup=16", "replay.capacity=1000",
-        "algo.batch_size=8", "algo.hidden=[16,16]", "algo.n_atoms=11", "trainer.max_updates=1",
-        "trainer.updates_per_frame=1.0", "trainer.checkpoint_every=1", "eval.every_updates=1",
-        "eval.n_worlds=2", "eval.final_n_worlds=2", "logger.wandb.enabled=false",
-        "trainer.progress=false", "env.max_steps=8")
-    cfg, run, _ = prepare_run(cfg, run_dir=tmp_path / "run")
-    out = train(cfg, run)
-    assert out["counters"]["updates"] == 1
-    assert (run / "checkpoints" / "latest").is_dir() and (run / "eval.json").is_file()
+def test_load_experiment_is_the_train_cli_config():
+    cfg = load_experiment("grid9x")
+    assert cfg == _compose("+experiment=grid9x")
+    env = experiment_env("grid9x", n_agents=3)
+    assert env == validate_config(cfg).replace(n_agents=3)
+    assert preset("grid9x") == experiment_env("grid9x")  # an experiment's env by name
+    assert preset("outdoor") == validate_config(_compose("env=outdoor"))  # conf/env
+    with pytest.raises(ValueError, match=r"experiment=outdoor7q: unknown \(known: delay, "):
+        load_experiment("outdoor7q")
 
 
 def test_presets_follow_the_paper():
@@ -93,23 +82,7 @@ def test_presets_follow_the_paper():
     assert (indoor.length, indoor.accel_max, indoor.vel_max, indoor.max_steps) == (4.0, 2.0, 4.0, 300)
 
 
-def test_unknown_experiment_lists_known_ones():
-    with pytest.raises(ConfigCompositionException) as err:
-        _compose("+experiment=outdoor7q")
-    msg = str(err.value) + str(err.value.__cause__)
-    assert "outdoor7q" in msg and "outdoor2q" in msg and "indoor1q" in msg
-
-
-def test_unknown_key_is_named():
-    with pytest.raises(ConfigCompositionException) as err:
-        _compose("algo.learning_rate=0.1")
-    assert "learning_rate" in str(err.value.__cause__) or "learning_rate" in str(err.value)
-
-
-def test_wrong_type_is_named():
-    with pytest.raises(ConfigCompositionException) as err:
-        _compose("algo.n_atoms=many")
-    assert "n_atoms" in str(err.value) + str(err.value.__cause__)
+# unknown keys, options and wrong types at composition: tests/test_cli.py
 
 
 @pytest.mark.parametrize("override, key", [

@@ -32,7 +32,7 @@ def test_random_starts_fill_the_extended_area_at_rest():
     assert torch.allclose(p.abs().amax(0), bound, rtol=2e-3)
     assert p.mean(0).abs().max() < 0.05 * bound.max()
     assert torch.equal(td["agents", "velocity"], torch.zeros(2000, 2, 2))
-    # about 44 % of outdoor starts lie off the runway along x alone (PAPER.md)
+    # a quarter of the outdoor starts lie off the runway along x alone (docs/paper.md)
     frac_off_x = (p[:, 0].abs() > 62.0).float().mean()
     assert 0.22 < frac_off_x < 0.28  # uniform: (82.67 - 62) / 82.67 = 0.25
     assert td["agents", "alive"].all() and td["step_count"].eq(0).all()
@@ -194,27 +194,4 @@ def test_wrong_reset_inputs_raise_clear_errors():
         env.reset(scripted(3, 2, pos=torch.full((3, 2, 2), float("inf"))))
 
 
-def test_partial_reset_merge_matches_torchrls():
-    """The env's row-wise merge of a partial reset gives TorchRL's result, key for key."""
-    from torchrl.envs import EnvBase
-
-    class TorchRLMerge(RunwayInspectionEnv):
-        _reset_proc_data = EnvBase._reset_proc_data
-
-    results, inputs = [], []
-    for cls in (RunwayInspectionEnv, TorchRLMerge):
-        env = cls(preset("indoor", n_agents=2, failure_prob=0.5), batch_size=6, seed=4)
-        td = env.reset()
-        td["agents", "action"] = torch.linspace(-2, 2, 24).view(6, 2, 2)
-        _, nxt = env.step_and_maybe_reset(td)
-        nxt["done"] = torch.tensor([True, False, False, True, False, False]).view(6, 1)
-        inputs.append(nxt.clone())
-        results.append((env.maybe_reset(nxt), env.pos.clone()))
-    (mine, pos_a), (ref, pos_b) = results
-    assert set(mine.keys(True, True)) == set(ref.keys(True, True))
-    for key in ref.keys(True, True):
-        assert torch.equal(mine[key], ref[key]), key
-    assert torch.equal(pos_a, pos_b)
-    assert (mine["step_count"][:, 0] == torch.tensor([0, 1, 1, 0, 1, 1])).all()
-    # the input's entries are replaced, never written into
-    assert torch.equal(inputs[0]["agents", "observation"], inputs[1]["agents", "observation"])
+# the env's own partial-reset merge against TorchRL's: tests/test_torchrl_internals.py

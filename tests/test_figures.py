@@ -1,4 +1,5 @@
-"""Figures, table and animation build from a tiny fixture run directory (no retraining)."""
+"""Figures, table, animation and the evaluate CLI from the exported shared tiny run
+(the ``results/outdoor2q`` of ``tiny_run``; no retraining)."""
 
 from __future__ import annotations
 
@@ -6,33 +7,15 @@ import csv
 from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
+from conftest import ROOT, cli_env
 
-import runway_rl.training.schema  # noqa: F401
 from runway_rl.reporting.smoothing import ema
-from runway_rl.training.resume import prepare_run
-
-CONF = str(Path(__file__).resolve().parents[1] / "conf")
-TINY = [
-    "collector.workers=1", "collector.envs_per_worker=8", "collector.frames_per_batch=64",
-    "replay.warmup=64", "replay.capacity=5000", "algo.batch_size=32", "algo.hidden=[32,32]",
-    "algo.n_atoms=11", "trainer.max_updates=20", "trainer.checkpoint_every=20",
-    "trainer.updates_per_frame=0.25", "eval.every_updates=5", "eval.n_worlds=4",
-    "eval.final_n_worlds=4", "logger.wandb.enabled=false", "trainer.progress=false",
-    "env.max_steps=30", "+experiment=outdoor2q",
-]
 
 
 @pytest.fixture(scope="module")
-def results(tmp_path_factory):
-    from runway_rl.train import train
-
-    root = tmp_path_factory.mktemp("fixture")
-    with initialize_config_dir(config_dir=CONF, version_base=None):
-        cfg = compose(config_name="config", overrides=[*TINY, f"export={root / 'results' / 'outdoor2q'}"])
-    cfg, run, _ = prepare_run(cfg, run_dir=root / "run")
-    train(cfg, run)
-    return root / "results"
+def results(tiny_run) -> Path:
+    """The shared tiny run's export: results/outdoor2q (read only)."""
+    return tiny_run.parent / "results"
 
 
 def test_export_holds_the_small_artefacts(results):
@@ -42,7 +25,7 @@ def test_export_holds_the_small_artefacts(results):
     assert sum(f.stat().st_size for f in d.iterdir()) < 5 * 2**20
     with open(d / "learning_curve.csv") as fh:
         rows = list(csv.DictReader(fh))
-    assert [int(float(r["updates"])) for r in rows] == [0, 5, 10, 15, 20]
+    assert [int(float(r["updates"])) for r in rows] == [0, 10, 20]
 
 
 def test_figures_and_table(results, tmp_path):
@@ -63,7 +46,7 @@ def test_figures_and_table(results, tmp_path):
     # failure-free rows against the paper's 2QN (38.5 s), failure rows against its 2Q (44.7 s)
     assert [(r[7], r[10]) for r in rows] == [
         ("38.5", "outdoor 2QN (no failure)")] * 2 + [("44.7", "outdoor 2Q (failure-tolerant)")] * 3
-    md, cv = write_table(COLUMNS, rows, tmp_path / "table1")
+    md, _ = write_table(COLUMNS, rows, tmp_path / "table1")
     assert md.read_text().count("\n") == 2 + len(rows)
 
 
@@ -82,25 +65,28 @@ def test_ema_matches_the_paper_smoothing():
 
 
 def test_evaluate_cli_reproduces_the_runs_eval_json(results, tmp_path):
+    """``python -m runway_rl.evaluate run=results/NAME`` gives the run's numbers, writes
+    into Hydra's output directory and leaves the run's files as they are."""
     import json
-    import os
     import subprocess
     import sys
 
     run = results / "outdoor2q"
+    before = {p.name: p.read_bytes() for p in run.iterdir()}
     ev = json.loads((run / "eval.json").read_text())["results"]
-    root = Path(__file__).resolve().parents[1]
     out = subprocess.run(
-        [sys.executable, "-m", "runway_rl.evaluate", f"run={run}", f"out={tmp_path}",
-         "n_worlds=4", "failure=[0,20.0]", "modes=[dynamics]", f"hydra.run.dir={tmp_path}/h"],
-        cwd=root, env={**os.environ, "OMP_NUM_THREADS": "1"}, capture_output=True, text=True)
+        [sys.executable, "-m", "runway_rl.evaluate", f"run={run}", "n_worlds=4",
+         "failure=[0,20.0]", "modes=[dynamics]", f"hydra.run.dir={tmp_path}/h"],
+        cwd=ROOT, env=cli_env(), capture_output=True, text=True, check=False)
     assert out.returncode == 0, out.stderr[-2000:]
-    again = json.loads((tmp_path / "eval.json").read_text())["results"]
+    assert {p.name: p.read_bytes() for p in run.iterdir()} == before
+    doc = json.loads((tmp_path / "h" / "eval.json").read_text())
     for key in ("success_rate", "mean_return", "mean_distance", "tiles_left_mean"):
-        assert again["dynamics_failure_20s"][key] == ev["dynamics_failure_20s"][key], key
+        assert doc["results"]["dynamics_failure_20s"][key] == ev["dynamics_failure_20s"][key], key
+    assert set(doc["results"]) == set(ev)  # a copy of the run's, this mode re-evaluated
     # the case is the run's experiment, not the evaluate CLI's default name
-    assert json.loads((tmp_path / "eval.json").read_text())["name"] == "outdoor2q"
-    row = (tmp_path / "eval.md").read_text().splitlines()[2]
+    assert doc["name"] == "outdoor2q"
+    row = (tmp_path / "h" / "eval.md").read_text().splitlines()[2]
     assert row.startswith("| outdoor2q | learned | dynamics | quad 0 at 20 s |")
     assert "| 44.7 |" in row  # the paper's outdoor 2Q sim time, not indoor 1Q's 14.0
 

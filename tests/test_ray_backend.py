@@ -1,54 +1,45 @@
-"""collector.backend=ray: TorchRL's RayCollector on a local 2-worker Ray cluster."""
+"""collector.backend=ray: a local cluster the run starts and stops, and an existing
+two-node cluster the run joins, loses a node of mid-run, and resumes on."""
 
 from __future__ import annotations
 
+import os
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
+from conftest import ROOT, TINY, cli_env, compose
 
-import runway_rl.training.schema  # noqa: F401
 from runway_rl.training.checkpoint import load_checkpoint
 from runway_rl.training.resume import prepare_run
 
 ray = pytest.importorskip("ray", reason="Ray is an optional extra: pip install -e '.[distributed]'")
 
-CONF = str(Path(__file__).resolve().parents[1] / "conf")
-TINY = [
-    "collector=ray", "collector.workers=2", "collector.envs_per_worker=8",
-    "collector.frames_per_batch=64", "collector.ray.num_cpus_per_worker=0.5",
-    "replay.warmup=64", "replay.capacity=5000", "algo.batch_size=32", "algo.hidden=[32,32]",
-    "algo.n_atoms=11", "trainer.checkpoint_every=10", "trainer.updates_per_frame=0.1",
-    "eval.every_updates=10", "eval.n_worlds=4", "eval.final_n_worlds=4",
-    "logger.wandb.enabled=false", "trainer.progress=false", "env.max_steps=20",
-]
-
-
-def _cfg(tmp_path, name, *overrides):
-    with initialize_config_dir(config_dir=CONF, version_base=None):
-        cfg = compose(config_name="config", overrides=[*TINY, *overrides])
-    return prepare_run(cfg, run_dir=tmp_path / name)[:2]
+RAY = ["collector=ray", "collector.workers=2", "collector.ray.num_cpus_per_worker=0.5",
+       "trainer.updates_per_frame=0.1"]
 
 
 def _ray_processes() -> list[str]:
-    out = subprocess.run(["pgrep", "-af", "raylet|gcs_server"], capture_output=True, text=True)
+    out = subprocess.run(["pgrep", "-af", "raylet|gcs_server"], capture_output=True, text=True,
+                         check=False)
     return [line for line in out.stdout.splitlines() if "pgrep" not in line]
 
 
 def test_two_ray_workers_train_indoor1q(tmp_path, monkeypatch):
-    import runway_rl.train as train_mod
+    from runway_rl.d4pg.transitions import TransitionBuilder
+    from runway_rl.train import train
 
     sizes = []
-    real = train_mod.TransitionBuilder.__call__
+    real = TransitionBuilder.__call__
 
     def spy(self, batch):
         sizes.append(batch.numel())
         return real(self, batch)
 
-    monkeypatch.setattr(train_mod.TransitionBuilder, "__call__", spy)
-    cfg, run = _cfg(tmp_path, "r", "trainer.max_updates=20")
-    result = train_mod.train(cfg, run)
+    monkeypatch.setattr(TransitionBuilder, "__call__", spy)
+    cfg, run, _ = prepare_run(compose(*TINY, *RAY), run_dir=tmp_path / "r")
+    result = train(cfg, run)
     assert result["counters"]["updates"] == 20
     # sync: every batch stacks both workers' 64 world-steps
     assert sizes and all(s == 2 * 64 for s in sizes)
@@ -57,55 +48,80 @@ def test_two_ray_workers_train_indoor1q(tmp_path, monkeypatch):
     assert not _ray_processes(), "the local Ray cluster outlived the run"
 
 
-def test_killed_ray_worker_stops_with_a_checkpoint(tmp_path):
-    """Run in a fresh process (a second Ray cluster in one process can hang in TorchRL's
-    weight-sync setup), with a deadline so that a hang fails instead of blocking CI."""
-    import os
-    import sys
-
+def test_joined_two_node_cluster_loses_a_node_then_resumes(tmp_path):
+    """``collector.ray.address=`` joins a cluster of two nodes (``ray.cluster_utils``), one
+    worker on each; removing a node mid-run stops the run with a checkpoint, and
+    ``resume=`` continues once a node has replaced it. In a fresh process (a second
+    Ray runtime in one process can hang), with a deadline: a hang fails, never blocks."""
     res = subprocess.run([sys.executable, __file__, str(tmp_path)], capture_output=True,
-                         text=True, timeout=300, env={**os.environ, "OMP_NUM_THREADS": "1"})
-    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-3000:]
-    assert "KILL-SCENARIO-OK" in res.stdout
-    assert not _ray_processes(), "the local Ray cluster outlived the failure"
+                         text=True, timeout=420, env=cli_env(), cwd=ROOT, check=False)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-4000:]
+    assert "NODE-LOSS-SCENARIO-OK" in res.stdout
+    assert not _ray_processes(), "the test's Ray cluster outlived it"
 
 
-def _kill_scenario(tmp_path: Path) -> None:
-    import ray as ray_mod
+def _node_loss_scenario(tmp: Path) -> None:
+    from ray.cluster_utils import Cluster
 
     import runway_rl.train as train_mod
 
-    seen = {}
-    real = train_mod.make_collector
-
-    def spy(*args, **kwargs):
-        seen["collector"] = col = real(*args, **kwargs)
-        return col
-
-    train_mod.make_collector = spy
-    cfg, run = _cfg(tmp_path, "k", "trainer.max_updates=1000")
-    parts = train_mod.build_components(cfg, run)
-    real_update = parts.learner.update
-
-    def update(sample):
-        if parts.counters["updates"] == 12 and not seen.get("killed"):
-            ray_mod.kill(seen["collector"].remote_collectors[0], no_restart=True)
-            seen["killed"] = True
-        return real_update(sample)
-
-    parts.learner.update = update
+    # one CPU per node and per worker: the two workers must land on different nodes;
+    # a fast health check: a removed node is declared dead within ~2 s
+    cluster = Cluster(initialize_head=True, head_node_args={
+        "num_cpus": 1, "_system_config": {"health_check_initial_delay_ms": 0,
+                                          "health_check_period_ms": 500,
+                                          "health_check_failure_threshold": 3}})
     try:
-        train_mod.train(cfg, run, parts=parts)
-    except train_mod.CollectorFailure as err:
-        assert f"resume={run}" in str(err)
-    else:
-        raise AssertionError("the run went on after its Ray worker was killed")
-    state = load_checkpoint(run, replay=parts.replay)
-    assert state["counters"]["updates"] >= 12 and state["counters"]["replay_size"] > 0
-    print("KILL-SCENARIO-OK")
+        second = cluster.add_node(num_cpus=1)
+        cluster.wait_for_nodes()
+        join = [*TINY, *RAY, f"collector.ray.address={cluster.address}",
+                "collector.ray.num_cpus_per_worker=1", "trainer.max_updates=1000"]
+        seen = {}
+        real_make = train_mod.make_collector
+
+        def spy(*args, **kwargs):
+            seen["collector"] = col = real_make(*args, **kwargs)
+            return col
+
+        train_mod.make_collector = spy
+        cfg, run, _ = prepare_run(compose(*join), run_dir=tmp / "run")
+        parts = train_mod.build_run(cfg, run)
+        real_update = parts.learner.update
+
+        def update(sample):
+            if parts.counters["updates"] == 12 and "nodes" not in seen:
+                where = [actor.__ray_call__.remote(
+                    lambda self: ray.get_runtime_context().get_node_id())
+                    for actor in seen["collector"].remote_collectors]
+                seen["nodes"] = set(ray.get(where, timeout=60))
+                cluster.remove_node(second, allow_graceful=False)
+            return real_update(sample)
+
+        parts.learner.update = update
+        try:
+            train_mod.train(cfg, run, parts=parts)
+        except train_mod.CollectorFailure as err:
+            assert f"resume={run}" in str(err), err
+        else:
+            raise AssertionError("the run went on after losing a node")
+        assert len(seen["nodes"]) == 2, f"workers not on both nodes: {seen['nodes']}"
+        stopped = load_checkpoint(run)["counters"]
+        assert stopped["updates"] >= 12 and stopped["replay_size"] > 0, stopped
+        cluster.add_node(num_cpus=1)  # a machine replaces the lost one
+        cluster.wait_for_nodes()
+        target = stopped["updates"] + 10
+        res = subprocess.run([sys.executable, "-m", "runway_rl.train", f"resume={run}",
+                              f"trainer.max_updates={target}", f"hydra.run.dir={tmp / 'h'}"],
+                             capture_output=True, text=True, timeout=240, cwd=ROOT,
+                             env={**os.environ, "OMP_NUM_THREADS": "1"}, check=False)
+        assert res.returncode == 0, res.stderr[-3000:]
+        assert load_checkpoint(run)["counters"]["updates"] == target
+    finally:
+        if ray.is_initialized():
+            ray.shutdown()
+        cluster.shutdown()
+    print("NODE-LOSS-SCENARIO-OK")
 
 
 if __name__ == "__main__":
-    import sys
-
-    _kill_scenario(Path(sys.argv[1]))
+    _node_loss_scenario(Path(sys.argv[1]))
