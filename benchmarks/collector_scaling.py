@@ -115,7 +115,7 @@ def run_child(backend: str, workers: int, a: argparse.Namespace) -> dict | None:
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     try:
         res = subprocess.run(args, capture_output=True, text=True, timeout=900, env=env,
-                             cwd=HERE.parents[1])
+                             cwd=HERE.parents[1], check=False)
     except subprocess.TimeoutExpired:
         print(f"  {backend} K={workers}: timed out after 900 s", file=sys.stderr)
         return None

@@ -39,7 +39,7 @@ def compose_config(overrides: Sequence[str] = (), config_name: str = "config") -
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
-    import runway_rl.training.schema  # noqa: F401  (registers base_train)
+    import runway_rl.training.schema  # registers base_train
     if config_name == "evaluate":
         import runway_rl.evaluation.cli_config  # noqa: F401  (registers base_evaluate)
 
@@ -62,7 +62,7 @@ def load_experiment(name: str, overrides: Sequence[str] = ()) -> DictConfig:
     return compose_config([f"+experiment={name}", *overrides])
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _env_dict(kind: str, name: str) -> dict[str, Any]:
     cfg = load_experiment(name) if kind == "experiment" else compose_config([f"env={name}"])
     return OmegaConf.to_container(cfg.env, resolve=True)

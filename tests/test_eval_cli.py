@@ -24,7 +24,7 @@ def test_cli_baseline_writes_json_and_markdown(tmp_path):
     proc = subprocess.run(
         [sys.executable, "-m", "runway_rl.evaluate", "+experiment=outdoor2q", "guidance=planner",
          "n_worlds=4", "failure=[0,20.0]", f"out={out}"],
-        capture_output=True, text=True, timeout=300)
+        capture_output=True, text=True, timeout=300, check=False)
     assert proc.returncode == 0, proc.stderr[-2000:]
     doc = json.loads((out / "eval.json").read_text())
     assert doc["guidance"] == "planner" and doc["name"] == "outdoor2q"

@@ -80,7 +80,7 @@ def test_failure_needs_two_quads_and_bad_arguments():
         evaluate(one, g, n_worlds=2, dynamics="rigid")
     with pytest.raises(ValueError, match="n_worlds"):
         evaluate(one, g, n_worlds=0)
-    with pytest.raises(ValueError, match="RunwayConfig"):
+    with pytest.raises(TypeError, match="RunwayConfig"):
         evaluate({"length": 4.0}, g)
 
 

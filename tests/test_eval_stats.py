@@ -22,8 +22,8 @@ ACTION = ("agents", "action")
 class Scripted(TensorDictModuleBase):
     """2 m/s² along +x at step 0, then zero (a constant-velocity flight)."""
 
-    in_keys = ["step_count"]
-    out_keys = [ACTION]
+    in_keys = ["step_count"]  # noqa: RUF012 - TensorDictModuleBase's class-attribute keys
+    out_keys = [ACTION]  # noqa: RUF012
 
     def forward(self, td):
         b, q = td.get(("agents", "position")).shape[:2]

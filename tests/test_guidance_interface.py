@@ -15,7 +15,7 @@ def test_factory_names_and_errors():
     assert set(GUIDANCES) == {"zigzag", "planner", "greedy"}
     with pytest.raises(ValueError, match=r"unknown guidance 'spiral'.*greedy.*planner.*zigzag"):
         make_guidance("spiral", preset("indoor"))
-    with pytest.raises(ValueError, match="RunwayConfig"):
+    with pytest.raises(TypeError, match="RunwayConfig"):
         make_guidance("greedy", {"length": 4.0})
     with pytest.raises(ValueError, match="reach"):
         make_guidance("zigzag", preset("indoor"), reach=2.5)  # larger than half a column

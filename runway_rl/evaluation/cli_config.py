@@ -7,7 +7,7 @@ Registered in Hydra's ConfigStore as ``base_evaluate``; the training schema's se
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, List, Optional
+from typing import Any
 
 from hydra.core.config_store import ConfigStore
 
@@ -19,12 +19,12 @@ GUIDANCE_CHOICES = ("learned", "zigzag", "planner", "greedy")
 @dataclass
 class EvaluateConfig(TrainConfig):
     guidance: str = "learned"  # learned | zigzag | planner | greedy
-    run: Optional[str] = None  # run directory of a trained policy (guidance=learned)
-    checkpoint: Optional[str] = None  # or a policy file / checkpoint
-    failure: Optional[Any] = None  # null | random | [agent, time_s]
+    run: str | None = None  # run directory of a trained policy (guidance=learned)
+    checkpoint: str | None = None  # or a policy file / checkpoint
+    failure: Any | None = None  # null | random | [agent, time_s]
     n_worlds: int = 256
-    modes: List[str] = field(default_factory=lambda: ["kinematics", "dynamics"])
-    out: Optional[str] = None  # output directory (default: Hydra's run dir, never the run's)
+    modes: list[str] = field(default_factory=lambda: ["kinematics", "dynamics"])
+    out: str | None = None  # output directory (default: Hydra's run dir, never the run's)
 
 
 ConfigStore.instance().store(name="base_evaluate", node=EvaluateConfig)

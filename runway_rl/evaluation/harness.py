@@ -28,7 +28,7 @@ def evaluation_config(env_cfg: RunwayConfig, dynamics: str | None = None,
                       max_steps: int | None = None) -> RunwayConfig:
     """env_cfg with the evaluation overrides applied (checked by RunwayConfig)."""
     if not isinstance(env_cfg, RunwayConfig):
-        raise ValueError(f"env_cfg must be a RunwayConfig, got {type(env_cfg).__name__}")
+        raise TypeError(f"env_cfg must be a RunwayConfig, got {type(env_cfg).__name__}")
     changes: dict[str, Any] = {}
     if dynamics is not None:
         changes["dynamics"] = dynamics

@@ -35,13 +35,14 @@ POS, VEL, ALIVE, ACTION = (("agents", "position"), ("agents", "velocity"),
 class Guidance(TensorDictModuleBase):
     """Base of the classical baselines (see module docstring)."""
 
-    in_keys = [POS, VEL, ALIVE, "inspected", "step_count"]
-    out_keys = [ACTION]
+    # TensorDictModuleBase reads its keys from these (class) attributes
+    in_keys = [POS, VEL, ALIVE, "inspected", "step_count"]  # noqa: RUF012
+    out_keys = [ACTION]  # noqa: RUF012
 
     def __init__(self, cfg: RunwayConfig):
         super().__init__()
         if not isinstance(cfg, RunwayConfig):
-            raise ValueError(f"cfg must be a RunwayConfig, got {type(cfg).__name__}")
+            raise TypeError(f"cfg must be a RunwayConfig, got {type(cfg).__name__}")
         self.cfg = cfg
         ex, ey = tile_edges(cfg.length, cfg.width, cfg.tiles_long, cfg.tiles_wide,
                             dtype=torch.float32)

@@ -7,11 +7,11 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
+import matplotlib.pyplot as plt
+from matplotlib.animation import FuncAnimation, PillowWriter
 
-from runway_rl.reporting.record import Flight  # noqa: E402
-from runway_rl.reporting.trajectories import draw_flight  # noqa: E402
+from runway_rl.reporting.record import Flight
+from runway_rl.reporting.trajectories import draw_flight
 
 
 def animate_flight(flight: Flight, out: Path, title: str, world: int = 0, fps: int = 10,

@@ -11,12 +11,12 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from runway_rl.reporting.smoothing import ema  # noqa: E402
-from runway_rl.reporting.save import save_figure  # noqa: E402
-from runway_rl.training.artifacts import read_curve  # noqa: E402
+from runway_rl.reporting.save import save_figure
+from runway_rl.reporting.smoothing import ema
+from runway_rl.training.artifacts import read_curve
 
 PANELS = (("mean_return", "evaluation return (per quad)"),
           ("solve_time_mean", "solve time (s)"),

@@ -7,12 +7,12 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import Rectangle  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.patches import Rectangle
 
-from runway_rl.reporting.record import Flight  # noqa: E402
-from runway_rl.reporting.save import save_figure  # noqa: E402
+from runway_rl.reporting.record import Flight
+from runway_rl.reporting.save import save_figure
 
 
 def draw_flight(ax, flight: Flight, world: int = 0, upto: int | None = None) -> None:

@@ -97,7 +97,7 @@ def load_checkpoint(path: str | Path, replay=None, demos=None) -> dict[str, Any]
     ckpt = find_checkpoint(path)
     try:
         state = torch.load(ckpt / "state.pt", map_location="cpu", weights_only=False)
-    except Exception as err:  # noqa: BLE001 - any unpickling failure means corrupt
+    except Exception as err:  # any unpickling failure means corrupt
         raise CheckpointError(f"checkpoint {ckpt / 'state.pt'} is unreadable "
                               f"({type(err).__name__}: {err}); nothing was overwritten") from err
     if not isinstance(state, dict) or "counters" not in state:
@@ -107,7 +107,7 @@ def load_checkpoint(path: str | Path, replay=None, demos=None) -> dict[str, Any]
             raise CheckpointError(f"checkpoint {ckpt} has no replay buffer")
         try:
             replay.loads(ckpt / "replay")
-        except Exception as err:  # noqa: BLE001
+        except Exception as err:
             raise CheckpointError(f"replay buffer in {ckpt / 'replay'} is unreadable "
                                   f"({type(err).__name__}: {err})") from err
     if demos is not None:
@@ -116,7 +116,7 @@ def load_checkpoint(path: str | Path, replay=None, demos=None) -> dict[str, Any]
                                   "run started with demos=none?)")
         try:
             demos.loads(ckpt / "demos")
-        except Exception as err:  # noqa: BLE001
+        except Exception as err:
             raise CheckpointError(f"demonstration buffer in {ckpt / 'demos'} is unreadable "
                                   f"({type(err).__name__}: {err})") from err
     return state

@@ -24,7 +24,7 @@ class RunLogger:
 
             os.environ.setdefault("WANDB_MODE", lc.wandb.mode)
             os.environ.setdefault("WANDB_SILENT", "true")
-            kw = dict(id=resume_id, resume="allow") if resume_id else {}
+            kw = {"id": resume_id, "resume": "allow"} if resume_id else {}
             wb = WandbLogger(exp_name=exp_name, offline=lc.wandb.mode == "offline",
                              save_dir=str(run_dir), project=lc.wandb.project,
                              config=OmegaConf.to_container(cfg, resolve=True), **kw)
