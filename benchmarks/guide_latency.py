@@ -11,7 +11,9 @@ tick itself runs alone on the pinned core (one core, one torch / onnxruntime thr
 Policies: 2 quads the trained ``results/outdoor2q`` actor; 12 quads an untrained actor of
 the same architecture for the swarm12 task (latency does not depend on the weights; the
 state limits are opened so that its wandering quads are not rejected). A mission that ends
-starts again on the next evaluation world. ``--time-scale 10`` (default) ticks at 50 Hz
+starts again on the next evaluation world (a world the policy does not finish runs on to
+``--ticks``). ``--prewarm-ms`` compares the loop's cache warming before each tick (default
+2 ms) with a plain sleep (0), on the first transport. ``--time-scale 10`` (default) ticks at 50 Hz
 instead of 5 Hz: the same work per tick, ten times the samples per minute.
 
     OMP_NUM_THREADS=1 python benchmarks/guide_latency.py                     # prints a table
@@ -40,6 +42,8 @@ def parse() -> argparse.Namespace:
     p.add_argument("--time-scale", type=float, default=10.0)
     p.add_argument("--core", type=int, default=0, help="CPU core to pin to (-1: no pinning)")
     p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--prewarm-ms", type=float, nargs="+", default=[2.0, 0.0],
+                   help="the loop's prewarm (0: plain sleep until the tick)")
     p.add_argument("--out", type=Path, default=None, help="write the JSON record here")
     return p.parse_args()
 
@@ -58,21 +62,32 @@ class Records:
 
 
 class VehicleClock:
-    """RealClock whose sleeps first step the in-process vehicles (between two ticks)."""
+    """RealClock whose sleeps first step the in-process vehicles up to the time slept to
+    (between two ticks; after an overrun they catch up, several steps at once)."""
 
     def __init__(self, clock):
-        self.clock, self.time_scale, self.vehicles, self._stepped = clock, clock.time_scale, \
-            None, None
+        self.clock, self.time_scale, self.vehicles = clock, clock.time_scale, None
 
     def now(self):
         return self.clock.now()
 
+    def _catch_up(self, t):
+        v = self.vehicles
+        while v is not None and (v.steps + 0.5) * v.dt <= t - self._t0:
+            v.step()
+            v.publish()
+
+    def start(self, vehicles):
+        self.vehicles, self._t0 = vehicles, self.clock.now()
+        vehicles.publish()
+
     def sleep_until(self, t):
-        if self.vehicles is not None and self._stepped != t:
-            self._stepped = t
-            self.vehicles.step()
-            self.vehicles.publish()
+        self._catch_up(t)
         self.clock.sleep_until(t)
+
+    def spin_until(self, t):
+        self._catch_up(t)
+        self.clock.spin_until(t)
 
 
 def actor_for(q: int, policy: str):
@@ -105,7 +120,8 @@ def pct(xs, p):
     return xs[min(len(xs) - 1, max(0, round(p / 100 * len(xs)) - 1))]
 
 
-def measure(q: int, policy: str, transport: str, ticks: int, time_scale: float) -> dict:
+def measure(q: int, policy: str, transport: str, ticks: int, time_scale: float,
+            prewarm_ms: float) -> dict:
     from runway_rl.evaluation.initial_conditions import initial_positions
     from runway_rl.runtime.clock import RealClock
     from runway_rl.runtime.loop import make_loop
@@ -122,11 +138,10 @@ def measure(q: int, policy: str, transport: str, ticks: int, time_scale: float) 
         loop = make_loop(actor, cfg, link, clock, flight_log=rec,
                          limits_position=[1e7, 1e7] if wide else None,
                          limits_speed=1e4 if wide else None, failure_timeout=1e6 if wide
-                         else 1.0)
+                         else 1.0, prewarm_ms=prewarm_ms)
         start = initial_positions(cfg, world + 1, 12345)[world]
         vehicles = SimVehicles(cfg, link.address, start, clock, transport=transport)
-        clock.vehicles = vehicles
-        vehicles.publish()
+        clock.start(vehicles)
         try:
             loop.run(max_ticks=ticks - len(lat) + 1)
         finally:
@@ -141,7 +156,8 @@ def measure(q: int, policy: str, transport: str, ticks: int, time_scale: float) 
         world += 1
     lat, cpu, jit, parts = lat[:ticks], cpu[:ticks], jit[:ticks], parts[:ticks]
     names = ("receive", "observation", "policy", "send")
-    return {"quads": q, "policy": policy, "transport": transport, "weights": label,
+    return {"quads": q, "policy": policy, "transport": transport, "prewarm_ms": prewarm_ms,
+            "weights": label,
             "ticks": len(lat), "missions": world, "overruns": overruns,
             "latency_ms": {"p50": pct(lat, 50), "p99": pct(lat, 99), "max": max(lat)},
             "cpu_ms": {"p50": pct(cpu, 50), "p99": pct(cpu, 99)},
@@ -174,20 +190,19 @@ def main() -> None:
     print(f"{info['cpu']}, {info['cores']} cores; pinned to core {args.core}; load: "
           f"{info['uptime']}")
     rows = []
-    print(f"{'Q':>3} {'policy':6} {'link':8} {'p50 ms':>7} {'p99 ms':>7} {'max ms':>7} "
+    print(f"{'Q':>3} {'policy':6} {'link':8} {'warm':>4} {'p50 ms':>7} {'p99 ms':>7} {'max ms':>7} "
           f"{'cpu p50':>7} {'cpu p99':>7} {'jit p50':>7} {'jit p99':>7}  "
           "p50 parts: rx / obs / policy / tx (ms)")
-    for q in args.agents:
-        for policy in args.policies:
-            for transport in args.transports:
-                r = measure(q, policy, transport, args.ticks, args.time_scale)
-                rows.append(r)
-                la, cp, ji = r["latency_ms"], r["cpu_ms"], r["jitter_ms"]
-                pa = r["parts_p50_ms"]
-                print(f"{q:>3} {policy:6} {transport:8} {la['p50']:7.3f} {la['p99']:7.3f} "
-                      f"{la['max']:7.2f} {cp['p50']:7.3f} {cp['p99']:7.3f} {ji['p50']:7.3f} "
-                      f"{ji['p99']:7.3f}  "
-                      + " / ".join(f"{v:.3f}" for v in pa.values()), flush=True)
+    configs = [(q, pol, tr, w) for w in args.prewarm_ms for q in args.agents
+               for pol in args.policies for tr in args.transports
+               if w == args.prewarm_ms[0] or tr == args.transports[0]]
+    for q, policy, transport, warm in configs:
+        r = measure(q, policy, transport, args.ticks, args.time_scale, warm)
+        rows.append(r)
+        la, cp, ji, pa = r["latency_ms"], r["cpu_ms"], r["jitter_ms"], r["parts_p50_ms"]
+        print(f"{q:>3} {policy:6} {transport:8} {warm:4g} {la['p50']:7.3f} {la['p99']:7.3f} "
+              f"{la['max']:7.2f} {cp['p50']:7.3f} {cp['p99']:7.3f} {ji['p50']:7.3f} "
+              f"{ji['p99']:7.3f}  " + " / ".join(f"{v:.3f}" for v in pa.values()), flush=True)
     info["uptime_after"] = machine()["uptime"]
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)

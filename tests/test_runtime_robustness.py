@@ -134,29 +134,34 @@ class Scripted(TensorDictModuleBase):
 
 
 class SteppingClock(ManualClock):
-    """Lockstep inside ``loop.run()``: each sleep steps the vehicles; the n-th raises."""
+    """Lockstep inside ``loop.run()``: waiting up to time t first steps the vehicles up to
+    t; reaching step ``interrupt_at`` raises KeyboardInterrupt (a Ctrl-C mid-flight)."""
 
     def __init__(self, interrupt_at=None):
         super().__init__()
-        self.vehicles, self.calls, self.interrupt_at = None, 0, interrupt_at
+        self.vehicles, self.interrupt_at = None, interrupt_at
 
     def sleep_until(self, t):
-        self.calls += 1
-        if self.calls == self.interrupt_at:
-            raise KeyboardInterrupt
-        if t > self.now():
-            self.vehicles.step()
-            super().sleep_until(t)
-            self.vehicles.publish()
-        self.vehicles.pump()
+        v = self.vehicles
+        while (v.steps + 0.5) * v.dt <= t:
+            if v.steps + 1 == self.interrupt_at:
+                raise KeyboardInterrupt
+            super().sleep_until((v.steps + 1) * v.dt)
+            v.step()
+            v.publish()
+        super().sleep_until(t)
+        v.pump()
+
+    spin_until = sleep_until
 
 
-def _station(tmp_path, guidance, interrupt_at=None):
+def _station(tmp_path, guidance, interrupt_at=None, prewarm_ms=2.0, name="flight"):
     cfg = outdoor2q()
     clock = SteppingClock(interrupt_at)
     link = make_ground_link("json")
-    log = FlightLog(tmp_path / "flight.jsonl", {"env": cfg.to_dict(), "guidance": "scripted"})
-    loop = make_loop(guidance, cfg, link, clock, flight_log=log, hold_repeats=3)
+    log = FlightLog(tmp_path / f"{name}.jsonl", {"env": cfg.to_dict(), "guidance": "scripted"})
+    loop = make_loop(guidance, cfg, link, clock, flight_log=log, hold_repeats=3,
+                     prewarm_ms=prewarm_ms)
     vehicles = SimVehicles(cfg, link.address, start_of(cfg, WORLD), clock)
     clock.vehicles = vehicles
     vehicles.publish()
@@ -177,7 +182,7 @@ def test_every_quad_is_held_on_exit(tmp_path, how):
     assert vehicles.counts["hold_applied"] == 3 * cfg.n_agents
     _, ticks, end = read_log(tmp_path / "flight.jsonl")
     assert end["reason"] == ("interrupted" if how == "ctrl_c" else "error")
-    assert len(ticks) == (9 if how == "ctrl_c" else 6)  # one tick per dt slot until then
+    assert len(ticks) == (10 if how == "ctrl_c" else 6)  # ticks 0..9: Ctrl-C before step 10
     link.close()
     vehicles.close()
 
@@ -193,3 +198,20 @@ def test_commands_are_clipped_and_non_finite_ones_zeroed(tmp_path):
     assert ticks[0]["cmd"] == [[a, 0.0], [-a, 2.0]] and ticks[0]["sent"] == ["accel", "accel"]
     link.close()
     vehicles.close()
+
+
+def test_prewarm_leaves_the_flight_unchanged(tmp_path):
+    """The cache warming before each tick re-runs the trained policy on its last input and
+    the tile test on a scratch map: ``run()`` flies the same flight with and without it."""
+    from runtime_support import trained
+
+    actor, _ = trained()
+    logs = []
+    for warm in (2.0, 0.0):
+        _, loop, vehicles, link = _station(tmp_path, actor, prewarm_ms=warm, name=f"w{warm}")
+        loop.run(max_ticks=60)
+        link.close()
+        vehicles.close()
+        logs.append([(t["pos"], t["cmd"], t["new_tiles"]) for t in
+                     read_log(tmp_path / f"w{warm}.jsonl")[1]])
+    assert len(logs[0]) == 60 and logs[0] == logs[1]

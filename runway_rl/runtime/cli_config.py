@@ -51,6 +51,7 @@ class GuideConfig(TrainConfig):
     time_scale: float = 1.0  # mission seconds per wall second (1: real time)
     max_steps: int | None = None  # default: env.max_steps
     hold_repeats: int = 3
+    prewarm_ms: float = 2.0  # wake this early, warm the caches, busy-wait for the tick
     log: str | None = None  # flight log (default: Hydra run dir / flight.jsonl)
     threads: int = 1  # torch intra-op threads
 
@@ -106,6 +107,7 @@ def check_guide(cfg) -> None:
     for key in ("failure_timeout", "stale_after", "time_scale"):
         _positive(cfg, key)
     _positive(cfg, "start_timeout", allow_zero=True)
+    _positive(cfg, "prewarm_ms", allow_zero=True)
     if cfg.threads < 1:
         raise ValueError(f"threads must be >= 1 (got {cfg.threads})")
     if cfg.hold_repeats < 1:

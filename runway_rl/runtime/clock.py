@@ -2,7 +2,8 @@
 
 ``RealClock`` reads ``time.monotonic`` scaled by ``time_scale`` (1 = real time; 10 = ten
 mission seconds per wall second, for fast runs of the CLIs). ``ManualClock`` only moves
-when told to (lockstep runs and tests). Both have ``now()`` (s) and ``sleep_until(t)``.
+when told to (lockstep runs and tests). Both have ``now()`` (s), ``sleep_until(t)`` and
+``spin_until(t)`` (a busy wait on the real clock).
 """
 
 from __future__ import annotations
@@ -30,6 +31,12 @@ class RealClock:
         if wait > 0:
             time.sleep(wait)
 
+    def spin_until(self, t: float) -> None:
+        """Busy-wait until mission time t (s): no context switch, the core and its caches
+        stay with this thread (for the last ~ms before a deadline)."""
+        while self.now() < t:
+            pass
+
 
 class ManualClock:
     """Mission time that advances only through ``advance`` / ``sleep_until`` (s).
@@ -46,6 +53,9 @@ class ManualClock:
 
     def sleep_until(self, t: float) -> None:
         self._us = max(self._us, round(float(t) * 1e6))
+
+    def spin_until(self, t: float) -> None:
+        self.sleep_until(t)
 
     def advance(self, dt: float) -> None:
         self._us += round(float(dt) * 1e6)

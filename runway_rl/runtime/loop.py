@@ -14,7 +14,9 @@ gets a hold (``hold_repeats`` times: UDP is lossy), also on an exception or Ctrl
 
 ``run()`` paces the ticks at 1/dt on the clock (accelerated by its ``time_scale``); a tick
 that overruns skips the slots it missed (the vehicles keep their last command meanwhile,
-and the history says so). Decision latency per tick (receive -> observation -> policy ->
+and the history says so). It wakes ``prewarm_ms`` before each tick, runs the tile test on
+a scratch map and a trained policy on its last input (pure functions: the baselines are
+not re-run), then busy-waits for the tick, so that the decision meets warm caches. Decision latency per tick (receive -> observation -> policy ->
 send, wall seconds from ``time.perf_counter``) and tick jitter (wall s late) go to the
 flight log (with the tick's CPU time, ``time.thread_time``) and ``latencies`` / ``jitters``.
 """
@@ -51,7 +53,8 @@ class GuidanceLoop:
 
     def __init__(self, guidance, env_cfg: RunwayConfig, link: GroundLink, fleet: FleetState,
                  clock, flight_log: FlightLog | None = None, *, start_timeout: float = 30.0,
-                 max_steps: int | None = None, hold_repeats: int = 3, addresses=None):
+                 max_steps: int | None = None, hold_repeats: int = 3, addresses=None,
+                 prewarm_ms: float = 2.0):
         if len(fleet.quads) != env_cfg.n_agents:
             raise ValueError(f"the fleet has {len(fleet.quads)} quads but the task has "
                              f"n_agents={env_cfg.n_agents}")
@@ -64,6 +67,15 @@ class GuidanceLoop:
         self.start_timeout = float(start_timeout)
         self.max_steps = int(max_steps if max_steps is not None else env_cfg.max_steps)
         self.hold_repeats = int(hold_repeats)
+        if not (math.isfinite(prewarm_ms) and 0 <= prewarm_ms < 1e3 * env_cfg.dt):
+            raise ValueError(f"prewarm_ms must lie in [0, dt) (got {prewarm_ms!r})")
+        self.prewarm = prewarm_ms / 1e3
+        # a pure policy (a trained actor) may be run again on the last input; the
+        # baselines keep state between calls and are not
+        from runway_rl.guidance.base import Guidance
+
+        self._pure = not isinstance(guidance, Guidance)
+        self._last_td = None
         self.addresses = addresses
         self.obs = ObservationBuilder(env_cfg)
         self.tiles = TileMap(self.obs.env)
@@ -86,6 +98,16 @@ class GuidanceLoop:
         self.bad_commands = 0
         self._closed = False
         self._warm_up()
+
+    def _warm(self) -> None:
+        """Just before a tick: run the tile test on a scratch copy, and a pure policy on
+        its last input, so that the tick finds the code and weights in the caches (after
+        a sleep, other processes have evicted them: 2-5x slower on a shared VM)."""
+        with torch.inference_mode():
+            self.tiles.warm(self.prev_pos)
+            if self._pure and self._last_td is not None:
+                with self._deterministic:
+                    self.guidance(self._last_td)
 
     def _warm_up(self) -> None:
         """One decision on a dummy world (first calls are slow), then the guidance's state
@@ -161,6 +183,8 @@ class GuidanceLoop:
                 self.end_reason = "all_failed"
             t_pol = t_obs
             if not self.finished:
+                if self._pure:
+                    self._last_td = td
                 with self._deterministic:
                     out = self.guidance(td)
                 cmd = self._clip(out.get(ACTION).reshape(q, 2))
@@ -255,10 +279,16 @@ class GuidanceLoop:
         clock, dt = self.clock, self.dt
         scale = getattr(clock, "time_scale", 1.0)
         n = 0
+        lead = self.prewarm * scale  # mission s
         try:
             t_next = clock.now()
             while not self.finished and (max_ticks is None or n < max_ticks):
-                clock.sleep_until(t_next)
+                if lead > 0:
+                    clock.sleep_until(t_next - lead)
+                    self._warm()
+                    clock.spin_until(t_next)
+                else:
+                    clock.sleep_until(t_next)
                 late = max(0.0, clock.now() - t_next) / scale
                 self.jitters.append(late)
                 self.tick(scheduled=t_next, jitter=late)

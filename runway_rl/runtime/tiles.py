@@ -47,6 +47,12 @@ class TileMap:
         self.n_done = n_done
         return (self.tiles[0] > old[0]).nonzero().flatten().tolist()
 
+    def warm(self, pos: torch.Tensor) -> None:
+        """Run the tile test at pos [Q, 2] m on a scratch copy (no effect on the map): its
+        code and data are then in the caches for the next ``mark``."""
+        p = transposed(pos.unsqueeze(0))
+        inspect_tiles(self.tiles.clone(), p, p, self.edges_x, self.edges_y)
+
     @property
     def inspected(self) -> torch.Tensor:
         """[1, S_L, S_W] bool, as the env's "inspected" (outside tiles count as done)."""
