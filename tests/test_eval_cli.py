@@ -1,31 +1,23 @@
-"""The evaluate CLI: baselines and a saved policy, JSON + Markdown outputs, errors."""
+"""The evaluate CLI's ``run``: baselines and a saved policy, JSON + Markdown outputs, errors
+(the command line itself: test_figures.py, test_cli.py)."""
 
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
 
 from runway_rl.envs import preset
 from runway_rl.evaluate import run
-
-CONF = str(Path(__file__).resolve().parents[1] / "conf")
+from runway_rl.experiments import compose_config
 
 
 def _cfg(*overrides):
-    with initialize_config_dir(config_dir=CONF, version_base=None):
-        return compose(config_name="evaluate", overrides=list(overrides))
+    return compose_config(overrides, config_name="evaluate")
 
 
-def test_cli_baseline_writes_json_and_markdown(tmp_path):
+def test_baseline_writes_json_and_markdown(tmp_path):
     out = tmp_path / "ev"
-    proc = subprocess.run(
-        [sys.executable, "-m", "runway_rl.evaluate", "+experiment=outdoor2q", "guidance=planner",
-         "n_worlds=4", "failure=[0,20.0]", f"out={out}"],
-        capture_output=True, text=True, timeout=300, check=False)
-    assert proc.returncode == 0, proc.stderr[-2000:]
+    run(_cfg("+experiment=outdoor2q", "guidance=planner", "n_worlds=4", "failure=[0,20.0]",
+             f"out={out}"))
     doc = json.loads((out / "eval.json").read_text())
     assert doc["guidance"] == "planner" and doc["name"] == "outdoor2q"
     assert set(doc["results"]) == {"kinematics_failure_20s", "dynamics_failure_20s"}

@@ -1,5 +1,5 @@
-"""collector.backend=ray: a local cluster the run starts and stops, and an existing
-two-node cluster the run joins, loses a node of mid-run, and resumes on."""
+"""collector.backend=ray: a run joins an existing two-node cluster, loses a node mid-run,
+and resumes on a local cluster of its own."""
 
 from __future__ import annotations
 
@@ -16,9 +16,6 @@ from runway_rl.training.resume import prepare_run
 
 ray = pytest.importorskip("ray", reason="Ray is an optional extra: pip install -e '.[distributed]'")
 
-RAY = ["collector=ray", "collector.workers=2", "collector.ray.num_cpus_per_worker=0.5",
-       "trainer.updates_per_frame=0.1"]
-
 
 def _ray_processes() -> list[str]:
     out = subprocess.run(["pgrep", "-af", "raylet|gcs_server"], capture_output=True, text=True,
@@ -26,38 +23,17 @@ def _ray_processes() -> list[str]:
     return [line for line in out.stdout.splitlines() if "pgrep" not in line]
 
 
-def test_two_ray_workers_train_indoor1q(tmp_path, monkeypatch):
-    from runway_rl.d4pg.transitions import TransitionBuilder
-    from runway_rl.train import train
-
-    sizes = []
-    real = TransitionBuilder.__call__
-
-    def spy(self, batch):
-        sizes.append(batch.numel())
-        return real(self, batch)
-
-    monkeypatch.setattr(TransitionBuilder, "__call__", spy)
-    cfg, run, _ = prepare_run(compose(*TINY, *RAY), run_dir=tmp_path / "r")
-    result = train(cfg, run)
-    assert result["counters"]["updates"] == 20
-    # sync: every batch stacks both workers' 64 world-steps
-    assert sizes and all(s == 2 * 64 for s in sizes)
-    assert result["counters"]["frames"] == 128 * len(sizes)
-    assert load_checkpoint(run)["counters"]["updates"] == 20
-    assert not _ray_processes(), "the local Ray cluster outlived the run"
-
-
-def test_joined_two_node_cluster_loses_a_node_then_resumes(tmp_path):
+def test_node_loss_on_a_joined_cluster_then_resume_on_a_local_one(tmp_path):
     """``collector.ray.address=`` joins a cluster of two nodes (``ray.cluster_utils``), one
-    worker on each; removing a node mid-run stops the run with a checkpoint, and
-    ``resume=`` continues once a node has replaced it. In a fresh process (a second
+    worker on each; removing a node mid-run stops the run with a checkpoint; ``resume=``
+    with ``collector.ray.address=null`` continues on a local cluster the run starts and
+    stops. Sync batches stack both workers' 64 world-steps. In a fresh process (a second
     Ray runtime in one process can hang), with a deadline: a hang fails, never blocks."""
     res = subprocess.run([sys.executable, __file__, str(tmp_path)], capture_output=True,
                          text=True, timeout=420, env=cli_env(), cwd=ROOT, check=False)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-4000:]
     assert "NODE-LOSS-SCENARIO-OK" in res.stdout
-    assert not _ray_processes(), "the test's Ray cluster outlived it"
+    assert not _ray_processes(), "a Ray cluster outlived the test"
 
 
 def _node_loss_scenario(tmp: Path) -> None:
@@ -74,8 +50,9 @@ def _node_loss_scenario(tmp: Path) -> None:
     try:
         second = cluster.add_node(num_cpus=1)
         cluster.wait_for_nodes()
-        join = [*TINY, *RAY, f"collector.ray.address={cluster.address}",
-                "collector.ray.num_cpus_per_worker=1", "trainer.max_updates=1000"]
+        join = [*TINY, "collector=ray", "collector.workers=2", "trainer.updates_per_frame=0.1",
+                f"collector.ray.address={cluster.address}", "collector.ray.num_cpus_per_worker=1",
+                "trainer.max_updates=1000"]
         seen = {}
         real_make = train_mod.make_collector
 
@@ -107,19 +84,22 @@ def _node_loss_scenario(tmp: Path) -> None:
         assert len(seen["nodes"]) == 2, f"workers not on both nodes: {seen['nodes']}"
         stopped = load_checkpoint(run)["counters"]
         assert stopped["updates"] >= 12 and stopped["replay_size"] > 0, stopped
-        cluster.add_node(num_cpus=1)  # a machine replaces the lost one
-        cluster.wait_for_nodes()
-        target = stopped["updates"] + 10
-        res = subprocess.run([sys.executable, "-m", "runway_rl.train", f"resume={run}",
-                              f"trainer.max_updates={target}", f"hydra.run.dir={tmp / 'h'}"],
-                             capture_output=True, text=True, timeout=240, cwd=ROOT,
-                             env={**os.environ, "OMP_NUM_THREADS": "1"}, check=False)
-        assert res.returncode == 0, res.stderr[-3000:]
-        assert load_checkpoint(run)["counters"]["updates"] == target
+        assert stopped["frames"] == 2 * 64 * stopped["batches"], stopped  # sync: K·64 each
     finally:
         if ray.is_initialized():
             ray.shutdown()
         cluster.shutdown()
+    target = stopped["updates"] + 10
+    res = subprocess.run([sys.executable, "-m", "runway_rl.train", f"resume={run}",
+                          "collector.ray.address=null", "collector.ray.num_cpus_per_worker=0.5",
+                          f"trainer.max_updates={target}", f"hydra.run.dir={tmp / 'h'}"],
+                         capture_output=True, text=True, timeout=240, cwd=ROOT,
+                         env={**os.environ, "OMP_NUM_THREADS": "1"}, check=False)
+    assert res.returncode == 0, res.stderr[-3000:]
+    resumed = load_checkpoint(run)["counters"]
+    assert resumed["updates"] == target
+    assert resumed["frames"] - stopped["frames"] == 2 * 64 * (resumed["batches"]
+                                                              - stopped["batches"]) > 0
     print("NODE-LOSS-SCENARIO-OK")
 
 

@@ -170,7 +170,8 @@ def test_tensordict_new_unsafe():
     fast = TensorDict._new_unsafe(dict(data), batch_size=torch.Size([3]), device=None)
     slow = TensorDict(dict(data), batch_size=[3])
     _require(fast.batch_size == slow.batch_size and set(fast.keys()) == set(slow.keys())
-             and all(torch.equal(fast[k], slow[k]) for k in slow),
+             and all(torch.equal(fast[k], slow[k]) for k in slow.keys()),  # noqa: SIM118
+             # (iterating a TensorDict walks its batch dimension, not its keys)
              "TensorDict._new_unsafe(source, batch_size, device) result", where, todo)
 
 

@@ -46,7 +46,8 @@ def test_cli_run_writes_its_artefacts(tiny_run):
 def test_resume_continues_and_records_the_change(tiny_run, tmp_path):
     run = copy_run(tiny_run, tmp_path / "run")
     first = load_checkpoint(run)
-    res = train_cli(run / "ignored", f"resume={run}", "trainer.max_updates=30", "export=null")
+    res = train_cli(run / "ignored", f"resume={run}", "trainer.max_updates=30", "export=null",
+                    "logger.wandb.enabled=false")
     assert res.returncode == 0, res.stderr[-3000:]
     second = load_checkpoint(run)
     c1, c2 = first["counters"], second["counters"]
@@ -58,13 +59,15 @@ def test_resume_continues_and_records_the_change(tiny_run, tmp_path):
     # the run dir's config says what it trained with; the change is logged
     saved = OmegaConf.load(run / "config.yaml")
     assert saved.trainer.max_updates == 30 and saved.resume is None and saved.export is None
+    assert not saved.logger.wandb.enabled
     (entry,) = yaml.safe_load((run / "resumes.yaml").read_text())
     assert entry["updates"] == 20 and entry["changed"]["trainer.max_updates"] == [20, 30]
-    # a bad override on resume: one line naming the key, exit 2, config.yaml as it was
+    # a bad override on resume fails naming the key and leaves config.yaml as it was (the
+    # CLI's one-line report of it: test_cli.py)
     before = (run / "config.yaml").read_text()
-    res = train_cli(run / "ignored", f"resume={run}", "trainer.max_updates=-5")
-    assert res.returncode == 2, res.stderr[-3000:]
-    assert res.stderr == "error: trainer.max_updates must be >= 1 (got -5)\n"
+    with pytest.raises(ConfigError, match=r"^trainer.max_updates must be >= 1 \(got -5\)$"):
+        prepare_run(compose(f"resume={run}", "trainer.max_updates=-5"),
+                    overrides=["trainer.max_updates=-5"])
     assert (run / "config.yaml").read_text() == before
     assert len(yaml.safe_load((run / "resumes.yaml").read_text())) == 1
 
