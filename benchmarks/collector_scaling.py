@@ -148,14 +148,18 @@ def main(argv=None) -> None:
     print(f"\n{a.env}, Q={a.agents}, B={a.envs_per_worker} worlds/worker, "
           f"{a.frames} world-steps per worker batch, {a.batches} timed batches; "
           f"{os.cpu_count()} cores, load {load:.1f}")
-    print("| backend | workers | frames/s | agent-steps/s | ms/batch | ms/weight push | "
-          "Ray overhead ms/batch | startup s |")
-    print("|---|---|---|---|---|---|---|---|")
-    for r in rows:
+    from runway_rl.reporting.tables import markdown_table
+
+    def cells(r: dict) -> list[str]:
         ovh = r.get("ray_overhead_ms_per_batch")
-        print(f"| {r['backend']} | {r['workers']} | {r['frames_per_s']:.0f} | "
-              f"{r['agent_steps_per_s']:.0f} | {r['ms_per_batch']:.1f} | {r['ms_per_push']:.2f} | "
-              f"{'' if ovh is None else f'{ovh:.1f}'} | {r['startup_s']:.1f} |")
+        return [r["backend"], str(r["workers"]), f"{r['frames_per_s']:.0f}",
+                f"{r['agent_steps_per_s']:.0f}", f"{r['ms_per_batch']:.1f}",
+                f"{r['ms_per_push']:.2f}", "" if ovh is None else f"{ovh:.1f}",
+                f"{r['startup_s']:.1f}"]
+
+    print(markdown_table(["backend", "workers", "frames/s", "agent-steps/s", "ms/batch",
+                          "ms/weight push", "Ray overhead ms/batch", "startup s"],
+                         [cells(r) for r in rows]), end="")
     if a.out is not None:
         from runway_rl.reporting.records import write_json
 

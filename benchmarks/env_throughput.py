@@ -118,12 +118,13 @@ def main() -> None:
     print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
           f"{args.procs} process(es) x {args.threads} thread(s), {args.clock} clock, "
           f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS')}, load(1 min) {load:.2f}")
-    print("| grid | Q | B | " + " | ".join(f"{m} (M agent-steps/s)" for m in args.modes) + " |")
-    print("|---|---|---|" + "---|" * len(args.modes))
-    for key in runs[0]:
-        grid, q, b = key
-        cells = [f"{sum(r[key][m] for r in runs) / 1e6:.3f}" for m in args.modes]
-        print(f"| {grid} | {q} | {b} | " + " | ".join(cells) + " |")
+    from runway_rl.reporting.tables import markdown_table
+
+    columns = ["grid", "Q", "B", *(f"{m} (M agent-steps/s)" for m in args.modes)]
+    print(markdown_table(columns, [
+        [grid, str(q), str(b), *(f"{sum(r[(grid, q, b)][m] for r in runs) / 1e6:.3f}"
+                                 for m in args.modes)]
+        for grid, q, b in runs[0]]), end="")
 
 
 if __name__ == "__main__":
