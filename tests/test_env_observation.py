@@ -50,7 +50,7 @@ def test_reset_observation_is_normalised_to_unit_box():
         box = env.init_half_extent / env.p_scale
         assert torch.allclose(obs[..., :2].abs().amax(dim=(0, 1)), box, atol=0.02)
         park = env.park / env.p_scale
-        assert park.abs().max() == 1.0 and park.abs().min() <= 1.0  # a parked quad stays in range
+        assert park.abs().max() == 1.0  # a parked quad stays in range
     # outdoors: x scaled by the start box (2/3 · 124 m), y by the park point (6.25 + 10 m)
     assert torch.allclose(env.p_scale, torch.tensor([124 * 2 / 3, 16.25]))
 
