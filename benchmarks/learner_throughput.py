@@ -193,7 +193,8 @@ def main() -> None:
             rows.append(row)
             print(f"obs {obs:3d} {row['replay']:11s}: {ups:6.1f} upd/s (whole run {ups_mean:5.1f}) "
                   f"| matmul {rate:4.1f} GFLOP/s, load {load:.1f} | floor {floor_simple:6.1f} "
-                  f"(matmul rate) {floor_shapes:6.1f} (per-shape) -> {100 * ups / floor_simple:4.0f} % "
+                  f"(matmul rate) {floor_shapes:6.1f} (per-shape) -> "
+                  f"{100 * ups / floor_simple:4.0f} % "
                   f"/ {100 * ups / floor_shapes:4.0f} % | " + " ".join(
                       f"{k} {v:.2f}" for k, v in phases.items()) + " ms", flush=True)
             del rb

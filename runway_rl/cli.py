@@ -2,8 +2,9 @@
 
 A configuration error is an unknown key or option, a value of the wrong type (Hydra /
 OmegaConf at composition), a value out of range (``ConfigError``) or a run directory that
-cannot be resumed (``CheckpointError``) or a device this machine lacks. It prints ``error: KEY ... (allowed ...)`` —
-one line naming the key and what it accepts — and exits with status 2; with
+cannot be resumed (``CheckpointError``) or a device this machine lacks. It prints
+``error: KEY ... (allowed ...)`` — one line naming the key and what it accepts — and
+exits with status 2; with
 ``HYDRA_FULL_ERROR=1`` the traceback is shown instead. Any other exception keeps its
 traceback (status 1).
 

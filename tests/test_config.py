@@ -72,14 +72,16 @@ def test_load_experiment_is_the_train_cli_config():
 def test_presets_follow_the_paper():
     cfg = _compose("+experiment=grid9x")
     env_cfg = validate_config(cfg)
-    assert (env_cfg.length, env_cfg.width, env_cfg.accel_max, env_cfg.vel_max) == (124.0, 12.5, 2.5, 5.0)
+    assert (env_cfg.length, env_cfg.width, env_cfg.accel_max, env_cfg.vel_max) == (
+        124.0, 12.5, 2.5, 5.0)
     assert (env_cfg.tiles_long, env_cfg.tiles_wide, env_cfg.max_steps) == (24, 12, 1500)
     assert support_bounds(cfg, env_cfg) == (0.0, 288.0)
     swarm = validate_config(_compose("+experiment=swarm3"))
     assert swarm.n_agents == 3 and swarm.proximity_c2 == 2.15
     assert validate_config(_compose("+experiment=swarm8")).proximity_c2 == 1.08
     indoor = validate_config(_compose())
-    assert (indoor.length, indoor.accel_max, indoor.vel_max, indoor.max_steps) == (4.0, 2.0, 4.0, 300)
+    assert (indoor.length, indoor.accel_max, indoor.vel_max, indoor.max_steps) == (
+        4.0, 2.0, 4.0, 300)
 
 
 # unknown keys, options and wrong types at composition: tests/test_cli.py
@@ -114,8 +116,10 @@ def test_algo_d4pg_is_the_paper_and_the_default_changes_only_three_keys():
     """algo=d4pg: Appendix A as printed; the default d4pg_fast differs in exactly the
     critic lr and the noise schedule (what RESULTS.md measured)."""
     paper, fast = _compose("algo=d4pg").algo, _compose().algo
-    assert (paper.lr_actor, paper.lr_critic, paper.batch_size, paper.n_steps) == (1e-4, 1e-4, 256, 5)
-    assert (paper.noise_decay, paper.noise_episodes, paper.target_eps) == (0.99998, "per_world", 0.001)
+    assert (paper.lr_actor, paper.lr_critic, paper.batch_size, paper.n_steps) == (
+        1e-4, 1e-4, 256, 5)
+    assert (paper.noise_decay, paper.noise_episodes, paper.target_eps) == (
+        0.99998, "per_world", 0.001)
     differ = {k for k in paper if paper[k] != fast[k]}
     assert differ == {"lr_critic", "noise_decay", "noise_episodes"}
     assert (fast.lr_critic, fast.noise_decay, fast.noise_episodes) == (3e-4, 0.9997, "total")

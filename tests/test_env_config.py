@@ -73,7 +73,8 @@ def test_tile_edges_index_convention():
     ("mass", 0.0), ("delay_steps", -1), ("dynamics", "odeint"), ("proximity_c2", 0.0),
     ("proximity_c1", -1.0), ("failure_prob", 1.5), ("failure_prob", -0.1),
     ("failure_window", -1.0), ("offrunway_penalty", float("inf")), ("init_extent", -0.5),
-    ("park_offset", 0.0), ("n_agents", True), ("length", "4"), ("action_history", 1), ("zero_overspeed_command", None),
+    ("park_offset", 0.0), ("n_agents", True), ("length", "4"), ("action_history", 1),
+    ("zero_overspeed_command", None),
 ])
 def test_bad_values_name_the_field(field, value):
     with pytest.raises(ValueError, match=rf"RunwayConfig\.{field} "):

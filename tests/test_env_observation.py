@@ -20,7 +20,8 @@ def test_layout_for_three_quads():
     acts = torch.tensor([[[1.0, -2.0], [0.5, 0.5], [-1.0, 0.0]]])
     td["agents", "action"] = acts
     td = env.step(td)["next"]
-    obs, p, v = td["agents", "observation"][0], td["agents", "position"][0], td["agents", "velocity"][0]
+    obs = td["agents", "observation"][0]
+    p, v = td["agents", "position"][0], td["agents", "velocity"][0]
     assert obs.shape == (3, 4 * 3 + 6 + 32)
     # positions are scaled by the larger of the start box half-extent (2/3 · 4 m · 2 / 2)
     # and the park point (2 m + 1 m): 3 m on both axes indoors

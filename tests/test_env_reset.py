@@ -90,7 +90,8 @@ def test_scripted_failure_parks_the_quad_and_stops_its_inspection():
         inspected.append(td["inspected"][0].clone())
     assert alive == [[True, True], [True, True], [False, True], [False, True], [False, True]]
     # failing during the third step: parked at the lower corner, at rest, inspects nothing
-    assert torch.equal(td["agents", "position"][0, 0], env.park) and env.park.tolist() == [-3.0, -3.0]
+    assert torch.equal(td["agents", "position"][0, 0], env.park)
+    assert env.park.tolist() == [-3.0, -3.0]
     assert torch.equal(td["agents", "velocity"][0, 0], torch.zeros(2))
     assert torch.equal(inspected[2], inspected[1]) and torch.equal(inspected[4], inspected[1])
     assert inspected[1].sum() > inspected[0].sum() > 0
@@ -146,7 +147,8 @@ def test_auto_reset_in_rollouts_is_continuous():
     assert done.any(1).all() and not done.all(0).any()  # worlds end at different times
     nxt, cur = r["next", "step_count"][..., 0], r["step_count"][..., 0]
     assert torch.equal(cur[:, 1:], torch.where(done[:, :-1], 0, nxt[:, :-1]))
-    same = (r["next", "agents", "position"][:, :-1] == r["agents", "position"][:, 1:]).all(-1).all(-1)
+    moved_on = r["next", "agents", "position"][:, :-1] == r["agents", "position"][:, 1:]
+    same = moved_on.all(-1).all(-1)
     assert (same | done[:, :-1]).all()
     assert (nxt <= 7).all()
     # the data written out at the end of an episode is the terminal state, not the restart

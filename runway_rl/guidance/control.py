@@ -30,8 +30,8 @@ def accel_to(err: torch.Tensor, vel: torch.Tensor, v_arrive: torch.Tensor | floa
     braking along the brake curve, and for a stop (v_arrive = 0) the two-step deadbeat
     pair once it is within the bounds, so that the quad lands at rest with no chatter.
 
-    err, vel: same shape; v_arrive a float or a tensor of that shape. Returns a tensor of err's shape,
-    within [−a_max, a_max] and keeping |v| <= v_max after the step.
+    err, vel: same shape; v_arrive a float or a tensor of that shape. Returns a tensor of
+    err's shape, within [−a_max, a_max] and keeping |v| <= v_max after the step.
     """
     a_b = a_max if a_brake is None else a_brake
     vt = v_arrive if isinstance(v_arrive, (int, float)) else v_arrive.to(vel.dtype)

@@ -174,7 +174,8 @@ def make_ray_collector(factories, policy, *, frames_per_batch: int, sync: bool,
         # sync batches stack every actor's: keep frames_per_batch per worker, as locally
         num_collectors=len(factories),
         frames_per_batch=frames_per_batch * (len(factories) if sync else 1),
-        total_frames=total_frames if total_frames > 0 else 2 ** 62,  # RayCollector: -1 stops at once
+        # RayCollector stops at once on total_frames=-1: "unbounded" is a huge number
+        total_frames=total_frames if total_frames > 0 else 2 ** 62,
         sync=sync, ray_init_config=init,
         remote_configs={"num_cpus": num_cpus_per_worker, "num_gpus": num_gpus_per_worker,
                         "memory": 1024 ** 3})
