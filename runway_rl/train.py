@@ -157,7 +157,8 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False, parts: Run | Non
             if c["updates"] == 0 and not st.curve:
                 last_eval.update(periodic_evaluation(run, best, logger))
             st.start_clock()  # the first evaluation is not training time
-            pretrain(run, stop, bar)
+            if pretrain(run, stop, bar):  # the curve shows where pre-training left the actor
+                last_eval.update(periodic_evaluation(run, best, logger))
             batches = iter(collector)
             while not stop.requested and c["updates"] < t.max_updates:
                 try:
@@ -207,21 +208,40 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False, parts: Run | Non
     return finish(run, best, logger)
 
 
-def pretrain(run: Run, stop: GracefulStop, bar) -> None:
-    """``demos.pretrain_updates`` updates on demonstrations alone (a fresh run only)."""
-    n = run.cfg.demos.pretrain_updates if run.demos is not None else 0
-    while run.counters["updates"] < n and not stop.requested:
+def pretrain(run: Run, stop: GracefulStop, bar) -> bool:
+    """Before collection, in a fresh run: ``demos.dagger_rounds`` DAgger rounds of the
+    actor (``demos/dagger.py``), then ``demos.pretrain_updates`` D4PG updates on the
+    demonstrations alone; a checkpoint after them. Returns whether it pre-trained."""
+    d, c = run.cfg.demos, run.counters
+    if c.get("pretrained") or (d.dagger_rounds == 0 and d.pretrain_updates == 0):
+        return False
+    if d.dagger_rounds:
+        from runway_rl.demos.dagger import dagger_pretrain
+
+        kwargs = {"replan": d.replan} if d.guidance == "planner" else {}
+        run.state.pretraining = dagger_pretrain(
+            run.actor, run.env_cfg, d.guidance, rounds=d.dagger_rounds, worlds=d.dagger_worlds,
+            fit_steps=d.dagger_fit_steps, batch_size=d.dagger_batch, lr=d.dagger_lr,
+            seed=d.seed + run.cfg.seed + 1, **kwargs)
+    n = d.pretrain_updates if run.demos is not None else 0
+    while c["updates"] < n and not stop.requested:
         run.learner.step(run.demos, run.demos, demo_share=1.0)  # demonstrations only
-        run.counters["updates"] += 1
+        c["updates"] += 1
         bar.update(1)
-    if n and run.counters["updates"] == n:
-        log.info("pre-trained %d updates on %d demonstrations", n, len(run.demos))
+    if not stop.requested:
+        c["pretrained"] = 1
+        run.checkpoint()
+        log.info("pre-training done: %d DAgger rounds, %d updates on demonstrations (%.0f s)",
+                 d.dagger_rounds, n, run.state.tick())
+    return not stop.requested
 
 
 def finish(run: Run, best: BestPolicy, logger: RunLogger) -> dict:
     """Final evaluation of the exported policy (best periodic or last weights), artefacts."""
     cfg, run_dir = run.cfg, run.run_dir
     result = {"name": cfg.name, "counters": dict(run.counters)}
+    if run.state.pretraining:
+        result["pretraining"] = run.state.pretraining
     if cfg.eval.select == "best" and best.info is not None:
         result["final_weights_results"] = final_evaluation(run.actor, run.env_cfg, cfg)
         best.load_into(run.actor)  # the checkpoint keeps the last weights for a resume

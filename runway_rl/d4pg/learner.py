@@ -31,6 +31,8 @@ class D4PGLearner:
             term on demonstrations, annealed linearly from the first to the second value.
         compile: ``torch.compile`` the loss arithmetic (forward and backward); the first
             updates pay the compilation (tens of seconds on CPU, cached afterwards).
+        actor_warmup: the first updates step the critic only (the actor keeps its
+            weights, e.g. pre-trained ones, while the critic learns their value).
         loss_kwargs: passed to ``D4PGLoss`` (target_noise, target_noise_clip, q_filter).
     """
 
@@ -40,7 +42,7 @@ class D4PGLearner:
                  lr_schedule: str = "constant", lr_final: float = 0.1,
                  lr_decay_updates: int = 100_000, bc_weight: float = 0.0,
                  bc_weight_final: float | None = None, bc_anneal_updates: int = 0,
-                 compile: bool = False, **loss_kwargs):
+                 compile: bool = False, actor_warmup: int = 0, **loss_kwargs):
         for name, v in (("lr_actor", lr_actor), ("lr_critic", lr_critic)):
             if not v > 0:
                 raise ValueError(f"{name} must be > 0 (got {v!r})")
@@ -68,6 +70,7 @@ class D4PGLearner:
         self.bc = (float(bc_weight), float(bc_weight if bc_weight_final is None
                                            else bc_weight_final), int(bc_anneal_updates))
         self.losses = torch.compile(self.loss.losses) if compile else self.loss.losses
+        self.actor_warmup = int(actor_warmup)
         self.n_updates = 0
 
     @property
@@ -92,7 +95,8 @@ class D4PGLearner:
         # both backward passes before either step: the actor loss reads the critic weights
         (out["loss_actor"] + out["loss_critic"]).backward()
         self.critic_optim.step()
-        self.actor_optim.step()
+        if self.n_updates >= self.actor_warmup:
+            self.actor_optim.step()
         for s in self.schedulers:
             if s is not None:
                 s.step()

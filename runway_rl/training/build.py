@@ -73,7 +73,7 @@ def make_learner(cfg: DictConfig, env_cfg: RunwayConfig, device) -> tuple:
         lr_schedule=a.lr_schedule, lr_final=a.lr_final,
         lr_decay_updates=a.lr_decay_updates or cfg.trainer.max_updates,
         bc_weight=d.bc_weight, bc_weight_final=d.bc_weight_final,
-        bc_anneal_updates=d.bc_anneal_updates, compile=a.compile,
+        bc_anneal_updates=d.bc_anneal_updates, compile=a.compile, actor_warmup=a.actor_warmup,
         target_noise=a.target_noise, target_noise_clip=a.target_noise_clip,
         q_filter=d.q_filter)
     return actor, learner
@@ -95,8 +95,8 @@ def make_demos(cfg: DictConfig, env_cfg: RunwayConfig, builder: TransitionBuilde
     with ``size`` (a resume), empty with room for the checkpoint's ``size`` items. A run
     resumed with demonstrations it did not have gets them flown then."""
     d = cfg.demos
-    if d.guidance is None:
-        return None
+    if d.guidance is None or (d.share <= 0 and d.pretrain_updates <= 0 and not size):
+        return None  # no demonstrator, or nothing draws from its flights
     if size is not None:
         return make_demo_buffer(None, cfg.algo.batch_size, capacity=size)
     kwargs = {"replan": d.replan} if d.guidance == "planner" else {}

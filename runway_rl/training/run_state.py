@@ -7,7 +7,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-COUNTERS = ("updates", "frames", "transitions", "episodes", "batches", "replay_size", "demos")
+COUNTERS = ("updates", "frames", "transitions", "episodes", "batches", "replay_size", "demos",
+            "pretrained")
 
 
 def _zero_counters() -> dict:
@@ -25,6 +26,7 @@ class RunState:
     credit: float = 0.0
     curve: list = field(default_factory=list)
     wandb_id: str | None = None
+    pretraining: list = field(default_factory=list)  # one dict per DAgger round
     _clock: tuple[float, float] | None = field(default=None, repr=False)
 
     def start_clock(self) -> None:
@@ -48,10 +50,11 @@ class RunState:
     def state_dict(self) -> dict[str, Any]:
         self.tick()
         return {"counters": dict(self.counters), "credit": self.credit,
-                "curve": list(self.curve), "wandb_id": self.wandb_id}
+                "curve": list(self.curve), "wandb_id": self.wandb_id,
+                "pretraining": list(self.pretraining)}
 
     @classmethod
     def from_state_dict(cls, state: dict[str, Any]) -> "RunState":
         counters = {**_zero_counters(), **state["counters"]}
         return cls(counters, float(state.get("credit", 0.0)), list(state.get("curve", [])),
-                   state.get("wandb_id"))
+                   state.get("wandb_id"), list(state.get("pretraining", [])))

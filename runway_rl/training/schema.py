@@ -43,6 +43,7 @@ class AlgoConfig:
     target_noise: float = 0.0  # TD3 target smoothing: std / a_max (0: off)
     target_noise_clip: float = 0.5  # noise clipped to ± this × a_max
     compile: bool = False  # torch.compile the loss (forward + backward)
+    actor_warmup: int = 0  # first updates train the critic only (e.g. after pre-training)
 
 
 @dataclass
@@ -65,6 +66,11 @@ class DemosConfig:
     bc_anneal_updates: int = 0
     q_filter: bool = True  # clone only where Q(s, a_demo) > Q(s, mu(s))
     pretrain_updates: int = 0  # updates on demonstrations alone before collection starts
+    dagger_rounds: int = 0  # DAgger pre-training rounds of the actor (demos/dagger.py)
+    dagger_worlds: int = 256  # worlds flown per round
+    dagger_fit_steps: int = 2000  # supervised steps per round
+    dagger_batch: int = 512
+    dagger_lr: float = 1e-3
 
 
 @dataclass

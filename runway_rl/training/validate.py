@@ -78,6 +78,10 @@ def validate_config(cfg: DictConfig) -> RunwayConfig:
     _need(0.0 < a.lr_final <= 1.0, "algo.lr_final", "must lie in (0, 1]", a.lr_final)
     _need(a.lr_decay_updates is None or a.lr_decay_updates >= 1, "algo.lr_decay_updates",
           "must be null or >= 1", a.lr_decay_updates)
+    _need(a.actor_warmup >= 0, "algo.actor_warmup", "must be >= 0", a.actor_warmup)
+    _need(cfg.demos.guidance is not None or cfg.demos.dagger_rounds == 0,
+          "demos.dagger_rounds", "needs a demonstrator (demos=planner or demos=greedy)",
+          cfg.demos.dagger_rounds)
     _need(a.target_noise >= 0, "algo.target_noise", "must be >= 0", a.target_noise)
     _need(a.target_noise_clip >= 0, "algo.target_noise_clip", "must be >= 0",
           a.target_noise_clip)
@@ -121,8 +125,12 @@ def validate_demos(cfg: DictConfig) -> None:
         _need(v is None or 0.0 <= v <= 1.0, f"demos.{key}", "must lie in [0, 1]", v)
     for key in ("bc_weight", "bc_weight_final"):
         _need(d[key] is None or d[key] >= 0, f"demos.{key}", "must be >= 0", d[key])
-    for key in ("share_anneal_updates", "bc_anneal_updates", "pretrain_updates"):
+    for key in ("share_anneal_updates", "bc_anneal_updates", "pretrain_updates",
+                "dagger_rounds"):
         _need(d[key] >= 0, f"demos.{key}", "must be >= 0", d[key])
+    for key in ("dagger_worlds", "dagger_fit_steps", "dagger_batch"):
+        _need(d[key] >= 1, f"demos.{key}", "must be >= 1", d[key])
+    _need(d.dagger_lr > 0, "demos.dagger_lr", "must be > 0", d.dagger_lr)
 
 
 def support_bounds(cfg: DictConfig, env: RunwayConfig) -> tuple[float, float]:

@@ -1,0 +1,109 @@
+"""DAgger pre-training (Ross et al. 2011): the actor learns to command what a classical
+guidance would command in the states the actor itself visits.
+
+Each round flies B worlds of the training task (failures drawn as in training) under
+a mixture policy — per world, the guidance with probability beta, else the actor
+(beta: 1 in round 0, then max(0, 0.5 − 0.1·round)) — labels every visited state of a
+working quad with the guidance's command, adds the pairs to one growing dataset and
+fits the actor to it (squared error / a_max², Adam). The guidance must be a function
+of the state the policy observes (greedy, or the planner with ``replan="step"``); its
+delay compensation reads the env's delay line (the commands actually sent), not its
+own record: a label computed from the commands the guidance *would* have sent predicts
+the wrong state whenever the actor flew (measured: the loss then stalls at 0.3–0.4).
+Only the observation enters the dataset: the policy never sees the guidance.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from runway_rl.envs import RunwayConfig, RunwayInspectionEnv
+from runway_rl.guidance import Guidance, make_guidance
+
+log = logging.getLogger("runway_rl.demos")
+OBS, ACTION, ALIVE = ("agents", "observation"), ("agents", "action"), ("agents", "alive")
+
+
+def label_with(guidance: Guidance, env: RunwayInspectionEnv, td: TensorDict) -> torch.Tensor:
+    """The guidance's command [B, Q, 2] m/s² in the env's current state, with its delay
+    compensation fed the env's delay line (the commands actually sent)."""
+    fresh = td.get("step_count").reshape(-1) == 0
+    if not bool(fresh.all()) and guidance._batch is not None:  # noqa: SLF001 - our own base
+        guidance.history = env.history.clone()
+    return guidance(td.clone()).get(ACTION)
+
+
+def fly_round(actor, guidance: Guidance, env: RunwayInspectionEnv, beta: float,
+              generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor, float]:
+    """One round: (observations [N, O], labels [N, 2], success rate of the round's
+    episodes). Each world flies one episode under the guidance (probability beta) or
+    the actor."""
+    b, q = env.n_worlds, env.n_agents
+    expert = (torch.rand(b, generator=generator) < beta).view(b, 1, 1)
+    guidance.reset()
+    obs, labels = [], []
+    with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+        td = env.reset()
+        running = torch.ones(b, dtype=torch.bool)
+        solved = torch.zeros(b, dtype=torch.bool)
+        for _ in range(env.cfg.max_steps):
+            label = label_with(guidance, env, td)
+            mine = actor(td.clone()).get(ACTION)
+            keep = running.view(b, 1) & td.get(ALIVE).reshape(b, q)
+            obs.append(td.get(OBS)[keep])
+            labels.append(label[keep])
+            td.set(ACTION, torch.where(expert, label, mine))
+            nxt = env.step(td).get("next")
+            done = nxt.get("done").reshape(b)
+            solved |= running & nxt.get("terminated").reshape(b)
+            running &= ~done
+            td = nxt
+            if not bool(running.any()):
+                break
+    return torch.cat(obs), torch.cat(labels), float(solved.float().mean())
+
+
+def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
+                    worlds: int, fit_steps: int, batch_size: int = 512, lr: float = 1e-3,
+                    seed: int = 0, **guidance_kwargs) -> list[dict]:
+    """Run ``rounds`` DAgger rounds on ``actor`` (trained in place); returns one dict
+    per round (round, beta, data, loss, success of the round's flights, seconds)."""
+    if rounds < 0 or worlds < 1 or fit_steps < 1 or batch_size < 1 or not lr > 0:
+        raise ValueError(f"DAgger needs rounds >= 0, worlds, fit_steps, batch_size >= 1 and "
+                         f"lr > 0 (got {rounds}, {worlds}, {fit_steps}, {batch_size}, {lr})")
+    from runway_rl.d4pg.networks import policy_parts
+
+    mlp, low, high = policy_parts(actor)
+    half = (high - low) / 2
+    params = [p for p in mlp.parameters() if p.requires_grad]
+    optim = torch.optim.Adam(params, lr=lr)
+    gen = torch.Generator().manual_seed(seed)
+    pilot = make_guidance(guidance, env_cfg, **guidance_kwargs)
+    data_obs, data_act, history = [], [], []
+    t0 = time.perf_counter()
+    for r in range(rounds):
+        beta = 1.0 if r == 0 else max(0.0, 0.5 - 0.1 * r)
+        env = RunwayInspectionEnv(env_cfg, batch_size=worlds, seed=seed + 1000 * r)
+        o, a, success = fly_round(actor, pilot, env, beta, gen)
+        data_obs.append(o)
+        data_act.append(a)
+        obs, act = torch.cat(data_obs), torch.cat(data_act)
+        for _ in range(fit_steps):
+            idx = torch.randint(0, obs.shape[0], (batch_size,), generator=gen)
+            pred = low + (high - low) * (torch.tanh(mlp(obs[idx])) + 1) / 2
+            loss = (((pred - act[idx]) / half) ** 2).mean()
+            optim.zero_grad(set_to_none=True)
+            loss.backward()
+            optim.step()
+        history.append({"round": r, "beta": beta, "data": int(obs.shape[0]),
+                        "loss": float(loss.detach()), "flight_success": success,
+                        "seconds": time.perf_counter() - t0})
+        log.info("DAgger round %d (beta %.1f): %d pairs, loss %.4f, round's flights %.0f %% "
+                 "solved, %.0f s", r, beta, obs.shape[0], history[-1]["loss"],
+                 100 * success, history[-1]["seconds"])
+    return history

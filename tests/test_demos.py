@@ -1,0 +1,157 @@
+"""Demonstrations: their transitions follow the env's semantics, the batch holds the
+configured share of them, the Q-filter keeps exactly the demonstrations the critic
+prefers, and the behaviour-cloning gradient reaches the actor only."""
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.data import Bounded
+
+from runway_rl.d4pg import D4PGLearner, D4PGLoss, TransitionBuilder, make_actor, make_critic
+from runway_rl.demos import demonstration_transitions, make_demo_buffer
+from runway_rl.envs import RunwayInspectionEnv, preset
+from runway_rl.guidance import make_guidance
+
+
+def _two_quads_failing():
+    return preset("outdoor", n_agents=2, failure_prob=1.0, failure_window=4.0, max_steps=40)
+
+
+def test_failed_quads_are_excluded_and_windows_are_the_trainings():
+    cfg, builder = _two_quads_failing(), TransitionBuilder(gamma=0.9, n_steps=3)
+    trans = demonstration_transitions(cfg, "greedy", worlds=6, steps=60, seed=3,
+                                      builder=builder)
+    # the same flight by hand: the env's rollout of the same seeded worlds, every agent-step
+    env = RunwayInspectionEnv(cfg, batch_size=6, seed=3)
+    with torch.no_grad():
+        ro = env.rollout(60, make_guidance("greedy", cfg), break_when_any_done=False,
+                         break_when_all_done=False)
+    alive = ro["next", "agents", "alive"]
+    assert (~alive).any() and ro["next", "done"].any()  # failures and restarts happened
+    assert trans.numel() == int(alive.sum())  # one transition per agent-step alive after it
+    parked = (env.park / env.p_scale).float()
+    for key in [("agents", "observation"), ("next", "agents", "observation")]:
+        assert not torch.isclose(trans[key][:, :2], parked, atol=1e-6).all(-1).any()
+    k = trans["steps_to_next_obs"].squeeze(-1)
+    assert ((k >= 1) & (k <= 3)).all() and (k == 3).float().mean() > 0.5
+    torch.testing.assert_close(trans["gamma"].squeeze(-1), 0.9 ** k.float())
+    # the demonstrator's commands are what the transitions store
+    a = trans["agents", "action"]
+    assert a.abs().max() <= cfg.accel_max and a.abs().max() > 0.5 * cfg.accel_max
+
+
+def test_noise_changes_the_commands_within_bounds():
+    cfg, builder = preset("indoor", max_steps=30), TransitionBuilder(0.9, 3)
+    clean = demonstration_transitions(cfg, "planner", worlds=4, steps=30, seed=1,
+                                      builder=builder, replan="step")
+    noisy = demonstration_transitions(cfg, "planner", worlds=4, steps=30, seed=1,
+                                      builder=builder, replan="step", noise=0.3)
+    assert clean.numel() == noisy.numel()
+    a, b = clean["agents", "action"], noisy["agents", "action"]
+    assert not torch.allclose(a, b) and b.abs().max() <= cfg.accel_max
+
+
+def _loss(obs=3):
+    torch.manual_seed(0)
+    spec = Bounded(-2.0, 2.0, (2,))
+    actor, critic = make_actor(obs, spec, hidden=(8,)), make_critic(obs, 2, n_atoms=5,
+                                                                     hidden=(8, 8))
+    return actor, critic, D4PGLoss(actor, critic, v_min=0.0, v_max=4.0, n_atoms=5)
+
+
+def _q_rises_with_ax(actor, critic):
+    """Actor mu(s) = 0 everywhere; critic logits = (0, 0, 0, 0, a_x) whatever the state,
+    so the expected return increases with the action's x component."""
+    with torch.no_grad():
+        for p in list(actor.parameters()) + list(critic.parameters()):
+            p.zero_()
+        critic.module.join_action.weight[:, 0] = 1.0  # h = relu(a_x) on every unit
+        critic.module.head.weight[-1, :] = 1.0 / critic.module.head.weight.shape[1]
+        critic.module.join_state.bias.fill_(3.0)  # keeps the relu open for a_x > -3
+        critic.module.head.bias[-1] = -3.0
+
+
+def _batch(actions, demo):
+    n = len(actions)
+    return TensorDict({
+        "agents": {"observation": torch.randn(n, 3), "action": torch.tensor(actions)},
+        "next": {"agents": {"observation": torch.randn(n, 3), "reward": torch.zeros(n, 1)},
+                 "terminated": torch.ones(n, 1, dtype=torch.bool)},
+        "gamma": torch.ones(n, 1), "demo": torch.tensor(demo)}, [n])
+
+
+def test_q_filter_keeps_exactly_the_demonstrations_the_critic_prefers():
+    actor, critic, loss = _loss()
+    _q_rises_with_ax(actor, critic)
+    actions = [[1.0, 0.5], [-1.0, 1.0], [0.5, -2.0], [-0.2, 0.0], [2.0, 2.0]]
+    demo = [True, True, True, True, False]  # the last one is collected data
+    out = loss.losses(**loss.tensors(_batch(actions, demo)), bc_weight=1.0)
+    # mu = (0, 0): Q(s, a) > Q(s, mu) exactly where a_x > 0 -> demonstrations 0 and 2
+    kept = [0, 2]
+    half = 2.0
+    expected = sum((actions[i][0] / half) ** 2 + (actions[i][1] / half) ** 2 for i in kept) / 4
+    assert float(out["bc_accepted"]) == pytest.approx(2 / 4)
+    assert float(out["loss_bc"]) == pytest.approx(expected, rel=1e-5)
+    loss.q_filter = False  # every demonstration is cloned
+    out = loss.losses(**loss.tensors(_batch(actions, demo)), bc_weight=1.0)
+    every = sum((a / half) ** 2 + (b / half) ** 2 for a, b in actions[:4]) / 4
+    assert float(out["bc_accepted"]) == 1.0
+    assert float(out["loss_bc"]) == pytest.approx(every, rel=1e-5)
+
+
+def test_bc_gradient_reaches_only_the_actor_and_pulls_it_to_the_demonstration():
+    actor, critic, loss = _loss()
+    loss.q_filter = False
+    td = _batch([[1.5, -1.5]] * 8, [True] * 8)
+    out = loss.losses(**loss.tensors(td), bc_weight=1.0)
+    out["loss_bc"].requires_grad_(False)  # the reported value is detached
+    total = out["loss_actor"] - loss.losses(**loss.tensors(td), bc_weight=0.0)["loss_actor"]
+    total.backward()  # the BC term alone
+    assert all(p.grad is None or not p.grad.abs().any()
+               for p in loss.critic_network_params.values(True, True))
+    mlp = actor[0].module
+    before = loss.act(td["agents", "observation"]).detach()
+    with torch.no_grad():
+        for p in mlp.parameters():
+            p -= 0.5 * p.grad
+    after = loss.act(td["agents", "observation"]).detach()
+    target = torch.tensor([1.5, -1.5])
+    assert ((after - target).abs() < (before - target).abs()).all()
+
+
+def test_each_batch_holds_the_configured_share_of_demonstrations():
+    obs = 3
+    torch.manual_seed(0)
+    actor = make_actor(obs, Bounded(-2.0, 2.0, (2,)), hidden=(8,))
+    learner = D4PGLearner(actor, make_critic(obs, 2, n_atoms=5, hidden=(8, 8)), v_min=0.0,
+                          v_max=4.0, n_atoms=5, bc_weight=1.0)
+
+    def items(n, mark):
+        td = _batch([[0.0, 0.0]] * n, [False] * n).exclude("demo")
+        td["agents", "observation"][:, 0] = mark
+        return td
+
+    from runway_rl.d4pg import make_replay_buffer
+
+    replay = make_replay_buffer(capacity=500, batch_size=64, prioritized=True)
+    replay.extend(items(500, 1.0))
+    demos = make_demo_buffer(items(100, -1.0), batch_size=64)
+    seen, priorities = [], []
+    real = learner.update
+    learner.update = lambda s: (seen.append(s.clone()), real(s))[1]
+    real_prio = replay.update_tensordict_priority
+    replay.update_tensordict_priority = lambda s: (priorities.append(s), real_prio(s))[1]
+    for share, n_demo in ((0.25, 16), (0.5, 32), (1.0, 64), (0.0, 0)):
+        metrics = learner.step(replay, demos, share)
+        s = seen[-1]
+        assert s.numel() == 64
+        marked = s["agents", "observation"][:, 0] == -1.0
+        assert int(marked.sum()) == n_demo
+        if n_demo:
+            assert torch.equal(s["demo"], marked) and "loss_bc" in metrics
+        if n_demo < 64:  # the main items' priorities (and only theirs) are written back
+            back = priorities.pop()
+            assert back.numel() == 64 - n_demo and "td_error" in back.keys()
+            assert (back["agents", "observation"][:, 0] == 1.0).all()
+            assert s["priority_weight"].shape == (64,)
+    assert not priorities
