@@ -18,6 +18,7 @@ instead of 5 Hz: the same work per tick, ten times the samples per minute.
 
     OMP_NUM_THREADS=1 python benchmarks/guide_latency.py                     # prints a table
     OMP_NUM_THREADS=1 python benchmarks/guide_latency.py --out benchmarks/results/guide_latency.json
+    OMP_NUM_THREADS=1 python benchmarks/guide_latency.py --lockstep     # back to back, warm caches
 """
 
 from __future__ import annotations
@@ -44,6 +45,9 @@ def parse() -> argparse.Namespace:
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--prewarm-ms", type=float, nargs="+", default=[2.0, 0.0],
                    help="the loop's prewarm (0: plain sleep until the tick)")
+    p.add_argument("--lockstep", action="store_true",
+                   help="ticks back to back on a manual clock (no sleep between ticks: the "
+                        "tick's cost with warm caches; no jitter)")
     p.add_argument("--out", type=Path, default=None, help="write the JSON record here")
     return p.parse_args()
 
@@ -121,9 +125,10 @@ def pct(xs, p):
 
 
 def measure(q: int, policy: str, transport: str, ticks: int, time_scale: float,
-            prewarm_ms: float) -> dict:
+            prewarm_ms: float, lockstep: bool = False) -> dict:
     from runway_rl.evaluation.initial_conditions import initial_positions
-    from runway_rl.runtime.clock import RealClock
+    from runway_rl.runtime.clock import ManualClock, RealClock
+    from runway_rl.runtime.lockstep import fly_lockstep
     from runway_rl.runtime.loop import make_loop
     from runway_rl.runtime.sim_vehicles import SimVehicles
     from runway_rl.runtime.transport import make_ground_link
@@ -131,7 +136,7 @@ def measure(q: int, policy: str, transport: str, ticks: int, time_scale: float,
     actor, cfg, label = actor_for(q, policy)
     lat, cpu, jit, parts, world, overruns = [], [], [], [], 0, 0
     while len(lat) < ticks:
-        clock = VehicleClock(RealClock(time_scale))
+        clock = ManualClock() if lockstep else VehicleClock(RealClock(time_scale))
         link = make_ground_link(transport)
         rec = Records()
         wide = q != 2  # the untrained swarm wanders off: take every state it sends
@@ -141,9 +146,12 @@ def measure(q: int, policy: str, transport: str, ticks: int, time_scale: float,
                          else 1.0, prewarm_ms=prewarm_ms)
         start = initial_positions(cfg, world + 1, 12345)[world]
         vehicles = SimVehicles(cfg, link.address, start, clock, transport=transport)
-        clock.start(vehicles)
         try:
-            loop.run(max_ticks=ticks - len(lat) + 1)
+            if lockstep:
+                fly_lockstep(loop, vehicles, clock, max_ticks=ticks - len(lat) + 1)
+            else:
+                clock.start(vehicles)
+                loop.run(max_ticks=ticks - len(lat) + 1)
         finally:
             link.close()
             vehicles.close()
@@ -156,12 +164,14 @@ def measure(q: int, policy: str, transport: str, ticks: int, time_scale: float,
         world += 1
     lat, cpu, jit, parts = lat[:ticks], cpu[:ticks], jit[:ticks], parts[:ticks]
     names = ("receive", "observation", "policy", "send")
-    return {"quads": q, "policy": policy, "transport": transport, "prewarm_ms": prewarm_ms,
+    return {"quads": q, "policy": policy, "transport": transport, "lockstep": lockstep,
+            "prewarm_ms": None if lockstep else prewarm_ms,
             "weights": label,
             "ticks": len(lat), "missions": world, "overruns": overruns,
             "latency_ms": {"p50": pct(lat, 50), "p99": pct(lat, 99), "max": max(lat)},
             "cpu_ms": {"p50": pct(cpu, 50), "p99": pct(cpu, 99)},
-            "jitter_ms": {"p50": pct(jit, 50), "p99": pct(jit, 99), "max": max(jit)},
+            "jitter_ms": None if lockstep else {"p50": pct(jit, 50), "p99": pct(jit, 99),
+                                                "max": max(jit)},
             "parts_p50_ms": {n: pct([p[i] for p in parts], 50) for i, n in enumerate(names)}}
 
 
@@ -193,14 +203,18 @@ def main() -> None:
     print(f"{'Q':>3} {'policy':6} {'link':8} {'warm':>4} {'p50 ms':>7} {'p99 ms':>7} {'max ms':>7} "
           f"{'cpu p50':>7} {'cpu p99':>7} {'jit p50':>7} {'jit p99':>7}  "
           "p50 parts: rx / obs / policy / tx (ms)")
-    configs = [(q, pol, tr, w) for w in args.prewarm_ms for q in args.agents
+    warms = [None] if args.lockstep else args.prewarm_ms
+    configs = [(q, pol, tr, w) for w in warms for q in args.agents
                for pol in args.policies for tr in args.transports
-               if w == args.prewarm_ms[0] or tr == args.transports[0]]
+               if w == warms[0] or tr == args.transports[0]]
     for q, policy, transport, warm in configs:
-        r = measure(q, policy, transport, args.ticks, args.time_scale, warm)
+        r = measure(q, policy, transport, args.ticks, args.time_scale, warm or 0.0,
+                    args.lockstep)
         rows.append(r)
-        la, cp, ji, pa = r["latency_ms"], r["cpu_ms"], r["jitter_ms"], r["parts_p50_ms"]
-        print(f"{q:>3} {policy:6} {transport:8} {warm:4g} {la['p50']:7.3f} {la['p99']:7.3f} "
+        la, cp, pa = r["latency_ms"], r["cpu_ms"], r["parts_p50_ms"]
+        ji = r["jitter_ms"] or {"p50": float("nan"), "p99": float("nan")}
+        print(f"{q:>3} {policy:6} {transport:8} {'-' if warm is None else f'{warm:g}':>4} "
+              f"{la['p50']:7.3f} {la['p99']:7.3f} "
               f"{la['max']:7.2f} {cp['p50']:7.3f} {cp['p99']:7.3f} {ji['p50']:7.3f} "
               f"{ji['p99']:7.3f}  " + " / ".join(f"{v:.3f}" for v in pa.values()), flush=True)
     info["uptime_after"] = machine()["uptime"]
