@@ -15,6 +15,7 @@ One idea per module:
 * ``flight_log``   one JSON line per tick, read back as a plottable ``Flight``
 * ``sim_vehicles`` software in the loop: the dynamics env as N UDP vehicles, with link faults
 * ``lockstep``     runtime and vehicles interleaved on one manual clock (deterministic tests)
+* ``cli_config``   the typed Hydra schemas of the three CLIs
 
 CLIs: ``python -m runway_rl.guide``, ``python -m runway_rl.sitl``, ``python -m runway_rl.export``.
 """
