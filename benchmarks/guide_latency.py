@@ -2,11 +2,12 @@
 
 Latency: receive (drain the UDP socket, check every packet) -> observation (tiles, the env's
 observation) -> policy -> send (one setpoint per quad), wall time per tick, and the tick's
-CPU time (``time.thread_time``: what it costs without the other processes sharing the
-core); jitter: how late each tick starts against its fixed-rate schedule. The loop is ``runtime.loop.GuidanceLoop``
-with its own ``run()`` pacing on a ``RealClock``; the vehicles (``SimVehicles``, the
-dynamics env) live in the same process and step in the loop's sleep, between ticks, so the
-tick itself runs alone on the pinned core (one core, one torch / onnxruntime thread).
+CPU time (``time.thread_time``: what it costs without the other processes sharing the core);
+jitter: how late each tick starts against its fixed-rate schedule. The loop is
+``runtime.loop.GuidanceLoop`` with its own ``run()`` pacing on a ``RealClock``; the vehicles
+(``SimVehicles``, the dynamics env) live in the same process and step in the loop's sleep,
+between ticks, so the tick itself runs alone on the pinned core (one core, one torch /
+onnxruntime thread).
 
 Policies: 2 quads the trained ``results/outdoor2q`` actor; 12 quads an untrained actor of
 the same architecture for the swarm12 task (latency does not depend on the weights; the

@@ -1,5 +1,5 @@
 # Export a trained actor for the ground station:
-#   python -m runway_rl.export run=results/outdoor2q format=onnx    # -> results/outdoor2q/actor.onnx
+#   python -m runway_rl.export run=results/outdoor2q format=onnx   # -> RUN/actor.onnx
 defaults:
   - base_export         # typed schema (runway_rl/runtime/cli_config.py)
   - _self_

@@ -32,7 +32,7 @@ frame:                  # vehicles' local NED -> runway frame
 failure_timeout: 1.0    # s without an accepted state: the quad has failed
 stale_after: 0.5        # s of transit delay beyond which a state is ignored as stale
 rejoin: false           # a failed quad that comes back flies again (else: parked, held)
-start_timeout: 30.0     # s after the first quad is heard to wait for the others (then start without them)
+start_timeout: 30.0     # s to wait for the others once one quad is heard (then start without them)
 limits:                 # states beyond these are ignored as out of bounds
   position: null        # [x_max, y_max] m (runway frame); null: 3x the env's position scale
   speed: null           # m/s per axis; null: 3x vel_max

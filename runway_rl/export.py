@@ -1,6 +1,6 @@
 """Export a trained actor for the ground station.
 
-    python -m runway_rl.export run=results/outdoor2q format=onnx        # -> results/outdoor2q/actor.onnx
+    python -m runway_rl.export run=results/outdoor2q format=onnx    # -> RUN/actor.onnx
     python -m runway_rl.export run=results/outdoor2q out=/tmp/actor.onnx check=0
 
 Writes the actor as an ONNX model, observation [N, O] -> acceleration [N, 2] m/s², with

@@ -1,17 +1,18 @@
 """Flight log: JSON lines, one per decision tick, readable as a simulated ``Flight``.
 
-Line 1 ``{"kind": "header", ...}``: env (RunwayConfig), guidance, sysids, frame,
-transport, dt (s), time_scale, started (UTC). Then one ``{"kind": "tick", ...}`` per
-tick: k (dt slot), t = k·dt (s), pos [Q][2] m and vel m/s (runway frame, as the guidance
-saw them: failed quads at the park point), alive, status, cmd [Q][2] m/s² (runway frame,
-clipped; null at the last tick), sent ("accel" | "hold" | null per quad), new_tiles
-[[j, k], ...], tiles_left, events (failures, returns), rx (packets), bad (bad packets per
-reason in this tick), latency_ms (wall), cpu_ms (its CPU time), jitter_ms, parts_ms
-(receive, observation, policy, send). Last ``{"kind": "end", ...}``: the loop's summary (reason, solve_time, counters,
-latency percentiles). Every line is flushed: a crash leaves a readable log.
+Line 1 ``{"kind": "header", ...}``: env (RunwayConfig), guidance, sysids, frame, transport,
+dt (s), time_scale, started (UTC). Then one ``{"kind": "tick", ...}`` per tick: k (dt slot),
+t = k·dt (s), pos [Q][2] m and vel m/s (runway frame, as the guidance saw them: failed quads
+at the park point), alive, status, cmd [Q][2] m/s² (runway frame, clipped; null at the last
+tick), sent ("accel" | "hold" | null per quad), new_tiles [[j, k], ...], tiles_left, events
+(failures, returns), rx (packets), bad (bad packets per reason in this tick), latency_ms
+(wall), cpu_ms (its CPU time), jitter_ms, parts_ms (receive, observation, policy, send).
+Last ``{"kind": "end", ...}``: the loop's summary (reason, solve_time, counters, latency
+percentiles). Every line is flushed: a crash leaves a readable log.
 
 ``read_flight(path)`` returns a ``reporting.record.Flight`` (batch of one world), so
-``reporting.trajectories.plot_trajectory`` and ``reporting.animation.animate_flight`` draw it::
+``reporting.trajectories.plot_trajectory`` and ``reporting.animation.animate_flight`` draw
+it::
 
     python -m runway_rl.runtime.flight_log LOG.jsonl --png flight.png --gif flight.gif
 """

@@ -3,22 +3,23 @@
 A tick (``GuidanceLoop.tick``): drain the link (every packet checked by ``FleetState``),
 detect failures, mark the tiles swept since the last tick (``TileMap``), build the env's
 observation TensorDict (``ObservationBuilder``), run the guidance, clip its commands to
-±accel_max (NaN/inf become 0, counted), and send each working quad its acceleration
-setpoint (NED); quads that came back but do not rejoin get a hold. Then the own last D
-commands per quad shift (the action history of the observation). The mission starts at
-the first tick that has heard every quad (or ``start_timeout`` s after the first quad was
-heard; the missing quads start failed); "step_count" counts dt slots since then, so the classical guidances reset
-at the first tick. It ends when every tile is inspected ("inspected"), at max_steps
-("max_steps"), when no quad works ("all_failed"), or when interrupted; every quad then
-gets a hold (``hold_repeats`` times: UDP is lossy), also on an exception or Ctrl-C.
+±accel_max (NaN/inf become 0, counted), and send each working quad its acceleration setpoint
+(NED); quads that came back but do not rejoin get a hold. Then the own last D commands per
+quad shift (the action history of the observation). The mission starts at the first tick
+that has heard every quad (or ``start_timeout`` s after the first quad was heard; the
+missing quads start failed); "step_count" counts dt slots since then, so the classical
+guidances reset at the first tick. It ends when every tile is inspected ("inspected"), at
+max_steps ("max_steps"), when no quad works ("all_failed"), or when interrupted; every quad
+then gets a hold (``hold_repeats`` times: UDP is lossy), also on an exception or Ctrl-C.
 
 ``run()`` paces the ticks at 1/dt on the clock (accelerated by its ``time_scale``); a tick
-that overruns skips the slots it missed (the vehicles keep their last command meanwhile,
-and the history says so). It wakes ``prewarm_ms`` before each tick, runs the tile test on
-a scratch map and a trained policy on its last input (pure functions: the baselines are
-not re-run), then busy-waits for the tick, so that the decision meets warm caches. Decision latency per tick (receive -> observation -> policy ->
-send, wall seconds from ``time.perf_counter``) and tick jitter (wall s late) go to the
-flight log (with the tick's CPU time, ``time.thread_time``) and ``latencies`` / ``jitters``.
+that overruns skips the slots it missed (the vehicles keep their last command meanwhile, and
+the history says so). It wakes ``prewarm_ms`` before each tick, runs the tile test on a
+scratch map and a trained policy on its last input (pure functions: the baselines are not
+re-run), then busy-waits for the tick, so that the decision meets warm caches. Decision
+latency per tick (receive -> observation -> policy -> send, wall seconds from
+``time.perf_counter``) and tick jitter (wall s late) go to the flight log (with the tick's
+CPU time, ``time.thread_time``) and ``latencies`` / ``jitters``.
 """
 
 from __future__ import annotations
