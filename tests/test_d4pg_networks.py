@@ -1,5 +1,7 @@
 """Actor and distributional critic: shapes on env and replay batches, bounds, action join."""
 
+import itertools
+
 import pytest
 import torch
 from tensordict import TensorDict
@@ -49,7 +51,7 @@ def test_critic_takes_the_state_first_and_the_action_at_the_last_hidden_layer(
     last hidden layer (hidden[-1]); a linear head gives the atoms' logits."""
     shapes = sorted(_linear_shapes(make_critic(obs, act, n_atoms=atoms, hidden=hidden)))
     chain = [obs, *hidden]
-    expected = sorted([*zip(chain[:-1], chain[1:]), (act, hidden[-1]), (hidden[-1], atoms)])
+    expected = sorted([*itertools.pairwise(chain), (act, hidden[-1]), (hidden[-1], atoms)])
     assert shapes == expected
 
 

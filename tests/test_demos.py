@@ -100,7 +100,7 @@ def test_q_filter_keeps_exactly_the_demonstrations_the_critic_prefers():
 
 
 def test_bc_gradient_reaches_only_the_actor_and_pulls_it_to_the_demonstration():
-    actor, critic, loss = _loss()
+    actor, _critic, loss = _loss()
     loss.q_filter = False
     td = _batch([[1.5, -1.5]] * 8, [True] * 8)
     out = loss.losses(**loss.tensors(td), bc_weight=1.0)
@@ -151,7 +151,7 @@ def test_each_batch_holds_the_configured_share_of_demonstrations():
             assert torch.equal(s["demo"], marked) and "loss_bc" in metrics
         if n_demo < 64:  # the main items' priorities (and only theirs) are written back
             back = priorities.pop()
-            assert back.numel() == 64 - n_demo and "td_error" in back.keys()
+            assert back.numel() == 64 - n_demo and "td_error" in back
             assert (back["agents", "observation"][:, 0] == 1.0).all()
             assert s["priority_weight"].shape == (64,)
     assert not priorities

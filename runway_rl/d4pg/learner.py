@@ -118,11 +118,11 @@ class D4PGLearner:
         """
         if beta is not None:
             set_beta(replay, beta)
-        n_demo = 0 if demos is None else int(round(demo_share * replay.batch_size))
+        n_demo = 0 if demos is None else round(demo_share * replay.batch_size)
         if n_demo <= 0:
             sample = replay.sample()
             metrics = self.update(sample)
-            if "priority_weight" in sample.keys():
+            if "priority_weight" in sample:
                 replay.update_tensordict_priority(sample)
             return metrics
         n_main = replay.batch_size - n_demo

@@ -102,7 +102,7 @@ class D4PGLoss(LossModule):
             raise ValueError(f"target_noise and target_noise_clip must be >= 0 (got "
                              f"{target_noise!r}, {target_noise_clip!r})")
         if not isinstance(getattr(critic, "module", None), ActionJoinCritic):
-            raise ValueError("critic must be built by make_critic (an ActionJoinCritic "
+            raise TypeError("critic must be built by make_critic (an ActionJoinCritic "
                              f"body), got {type(critic).__name__}")
         policy_parts(actor)  # checks the actor's structure (make_actor's) early
         super().__init__()

@@ -33,7 +33,7 @@ def label_with(guidance: Guidance, env: RunwayInspectionEnv, td: TensorDict) -> 
     """The guidance's command [B, Q, 2] m/s² in the env's current state, with its delay
     compensation fed the env's delay line (the commands actually sent)."""
     fresh = td.get("step_count").reshape(-1) == 0
-    if not bool(fresh.all()) and guidance._batch is not None:  # noqa: SLF001 - our own base
+    if not bool(fresh.all()) and guidance._batch is not None:
         guidance.history = env.history.clone()
     return guidance(td.clone()).get(ACTION)
 

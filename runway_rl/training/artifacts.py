@@ -36,7 +36,7 @@ class PolicyArtefact:
     activation: str = "relu"
 
     @classmethod
-    def of_config(cls, cfg, env_cfg: RunwayConfig) -> "PolicyArtefact":
+    def of_config(cls, cfg, env_cfg: RunwayConfig) -> PolicyArtefact:
         """The artefact of a training config (``cfg.algo``) on the task ``env_cfg``."""
         return cls(env_cfg, tuple(cfg.algo.hidden), str(cfg.algo.activation))
 

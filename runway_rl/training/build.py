@@ -13,13 +13,23 @@ import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from runway_rl.d4pg import (D4PGLearner, GaussianExploration, TransitionBuilder, make_critic,
-                            make_replay_buffer)
+from runway_rl.d4pg import (
+    D4PGLearner,
+    GaussianExploration,
+    TransitionBuilder,
+    make_critic,
+    make_replay_buffer,
+)
 from runway_rl.demos import demonstration_transitions, make_demo_buffer
 from runway_rl.envs import RunwayConfig, RunwayInspectionEnv
 from runway_rl.training.artifacts import PolicyArtefact
-from runway_rl.training.checkpoint import (load_checkpoint, load_counters, rng_state,
-                                           save_checkpoint, set_rng_state)
+from runway_rl.training.checkpoint import (
+    load_checkpoint,
+    load_counters,
+    rng_state,
+    save_checkpoint,
+    set_rng_state,
+)
 from runway_rl.training.devices import resolve_device
 from runway_rl.training.run_state import RunState
 from runway_rl.training.validate import support_bounds, validate_config

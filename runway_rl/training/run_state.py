@@ -54,7 +54,7 @@ class RunState:
                 "pretraining": list(self.pretraining)}
 
     @classmethod
-    def from_state_dict(cls, state: dict[str, Any]) -> "RunState":
+    def from_state_dict(cls, state: dict[str, Any]) -> RunState:
         counters = {**_zero_counters(), **state["counters"]}
         return cls(counters, float(state.get("credit", 0.0)), list(state.get("curve", [])),
                    state.get("wandb_id"), list(state.get("pretraining", [])))

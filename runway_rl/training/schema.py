@@ -8,7 +8,7 @@ Value ranges are checked by :func:`runway_rl.training.validate.validate_config`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Optional
+from typing import Any
 
 from hydra.core.config_store import ConfigStore
 
@@ -22,10 +22,10 @@ class AlgoConfig:
     name: str = "d4pg"
     hidden: list[int] = field(default_factory=lambda: [400, 300])
     activation: str = "relu"
-    final_init: Optional[float] = 3e-3  # output layers ~ U(±final_init) (DDPG paper); null: default
+    final_init: float | None = 3e-3  # output layers ~ U(±final_init) (DDPG paper); null: default
     n_atoms: int = 51
-    v_min: Optional[float] = None  # None: -v_margin
-    v_max: Optional[float] = None  # None: number of tiles of the area
+    v_min: float | None = None  # None: -v_margin
+    v_max: float | None = None  # None: number of tiles of the area
     v_margin: float = 0.0  # support starts at -v_margin when v_min is None
     lr_actor: float = 1e-4
     lr_critic: float = 1e-4
@@ -39,7 +39,7 @@ class AlgoConfig:
     critic_layer_norm: bool = False  # LayerNorm before every hidden activation of the critic
     lr_schedule: str = "constant"  # constant | linear | cosine (to lr_final × lr)
     lr_final: float = 0.1
-    lr_decay_updates: Optional[int] = None  # None: trainer.max_updates
+    lr_decay_updates: int | None = None  # None: trainer.max_updates
     target_noise: float = 0.0  # TD3 target smoothing: std / a_max (0: off)
     target_noise_clip: float = 0.5  # noise clipped to ± this × a_max
     compile: bool = False  # torch.compile the loss (forward + backward)
@@ -52,17 +52,17 @@ class DemosConfig:
     transitions fill a replay the learner draws ``share`` of each batch from, and the
     actor clones it where the critic prefers it (Q-filter)."""
 
-    guidance: Optional[str] = None  # None: no demonstrations; planner | greedy | zigzag
+    guidance: str | None = None  # None: no demonstrations; planner | greedy | zigzag
     replan: str = "step"  # planner only: "step" (receding horizon) | "event"
     worlds: int = 256  # B worlds flown in parallel
     steps: int = 600  # world-steps per world (episodes restart as they finish)
     noise: float = 0.0  # Gaussian noise on the demonstrator's commands, std / a_max
     seed: int = 4242  # worlds of the demonstrations (offset by the run's seed)
     share: float = 0.25  # fraction of each batch drawn from the demonstrations
-    share_final: Optional[float] = None  # None: constant share; else linear anneal to it
+    share_final: float | None = None  # None: constant share; else linear anneal to it
     share_anneal_updates: int = 0  # updates over which share goes to share_final
     bc_weight: float = 1.0  # behaviour-cloning weight in the actor loss
-    bc_weight_final: Optional[float] = None  # None: constant
+    bc_weight_final: float | None = None  # None: constant
     bc_anneal_updates: int = 0
     q_filter: bool = True  # clone only where Q(s, a_demo) > Q(s, mu(s))
     pretrain_updates: int = 0  # updates on demonstrations alone before collection starts
@@ -75,7 +75,7 @@ class DemosConfig:
 
 @dataclass
 class RayConfig:
-    address: Optional[str] = None  # None: start a local cluster; "auto" or "ray://host:port"
+    address: str | None = None  # None: start a local cluster; "auto" or "ray://host:port"
     num_cpus_per_worker: float = 1.0
     num_gpus_per_worker: float = 0.0
 
@@ -125,7 +125,7 @@ class EvalConfig:
     n_worlds: int = 64
     seed: int = 12345
     dynamics: str = "dynamics"  # kinematics | dynamics
-    failure: Optional[Any] = "train"  # "train" (as in training) | null | [agent, time_s]
+    failure: Any | None = "train"  # "train" (as in training) | null | [agent, time_s]
     final_n_worlds: int = 256
     target_policy: bool = True  # also evaluate the target (Polyak-averaged) actor
     curve_seed: int = 777  # worlds of the periodic evaluation (curves, best-policy selection)
@@ -155,8 +155,8 @@ class TrainConfig:
     name: str = "indoor1q"
     seed: int = 0
     device: str = "auto"  # auto | cpu | cuda | cuda:N
-    resume: Optional[str] = None
-    export: Optional[str] = None  # copy the small artefacts here at the end (e.g. results/indoor1q)
+    resume: str | None = None
+    export: str | None = None  # copy the small artefacts here at the end (e.g. results/indoor1q)
 
 
 def register_configs() -> None:
