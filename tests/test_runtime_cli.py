@@ -15,12 +15,14 @@ import pytest
 from hydra import compose, initialize_config_dir
 from runtime_support import outdoor2q, reference, start_of
 
+from runway_rl.envs import preset
 from runway_rl.runtime.clock import RealClock
 from runway_rl.runtime.flight_log import main as plot_log
 from runway_rl.runtime.flight_log import read_flight
 from runway_rl.runtime.sim_vehicles import SimVehicles
 
 ROOT = Path(__file__).resolve().parents[1]
+SCALE = 3.0  # mission seconds per wall second in the two-process test
 CONF = str(ROOT / "conf")
 
 
@@ -30,14 +32,15 @@ def _compose(name, overrides):
 
 
 def test_guide_cli_flies_sitl_vehicles_in_accelerated_real_time(tmp_path):
-    """Two processes, one wall clock each, 10x real time: the planner's outdoor 2Q
-    inspection of world 15 completes about when it does in-process; the vehicles end
-    held."""
+    """Two processes, one wall clock each, 3x real time: the planner's indoor 2Q inspection
+    completes about when it does in-process; the vehicles end held. (The outdoor 2Q
+    flights are the lockstep tests'.)"""
     log = tmp_path / "flight.jsonl"
     env = {**os.environ, "OMP_NUM_THREADS": "1", "HYDRA_FULL_ERROR": "1"}
     proc = subprocess.Popen(
-        [sys.executable, "-m", "runway_rl.guide", "+experiment=outdoor2q", "guidance=planner",
-         "listen=127.0.0.1:0", "time_scale=10", f"log={log}", f"hydra.run.dir={tmp_path}/h"],
+        [sys.executable, "-m", "runway_rl.guide", "+experiment=indoor2q", "guidance=planner",
+         "listen=127.0.0.1:0", f"time_scale={SCALE}", f"log={log}",
+         f"hydra.run.dir={tmp_path}/h"],
         cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         port, lines, t_end = None, [], time.monotonic() + 120
@@ -49,8 +52,8 @@ def test_guide_cli_flies_sitl_vehicles_in_accelerated_real_time(tmp_path):
             if "ground station listening on 127.0.0.1:" in line:
                 port = int(line.split("127.0.0.1:")[1].split()[0])
         assert port is not None, "".join(lines)
-        cfg = outdoor2q()
-        vehicles = SimVehicles(cfg, ("127.0.0.1", port), start_of(cfg, 15), RealClock(10.0))
+        cfg = preset("indoor", n_agents=2, dynamics="dynamics")
+        vehicles = SimVehicles(cfg, ("127.0.0.1", port), start_of(cfg, 0), RealClock(SCALE))
         out = {}
         thread = threading.Thread(target=lambda: out.update(vehicles.run(
             60.0, should_stop=lambda: proc.poll() is not None)))
@@ -64,15 +67,15 @@ def test_guide_cli_flies_sitl_vehicles_in_accelerated_real_time(tmp_path):
     assert proc.returncode == 0, "".join(lines)
     summary = json.loads(rest.strip().splitlines()[-1])["guide"]
     assert summary["reason"] == "inspected" and summary["failures"] == []
-    # two free-running clocks, 20 ms wall per tick here: when a tick falls within the
-    # jitter (ms, under load) of the vehicles' step, it decides on the state of one step
-    # earlier or its command misses that step (one step more delay than the planner
-    # predicts); the lockstep tests compare exactly, this one checks the processes
+    # two free-running clocks, 67 ms wall per tick: the vehicles keep their steps away from
+    # the setpoints' arrivals (SimVehicles.run), so a command misses its step only when a
+    # stall outlasts that margin; under load (here: 4 runnable processes on 2 cores, the
+    # test niced) that costs 0-3 ticks. The exact comparison is the lockstep tests' job.
     from runway_rl.guidance import make_guidance
 
-    in_process = float(reference(make_guidance("planner", cfg), cfg, start_of(cfg, 15))
+    in_process = float(reference(make_guidance("planner", cfg), cfg, start_of(cfg, 0))
                        .done_time[0])
-    assert summary["solve_time"] == pytest.approx(in_process, abs=3.0)
+    assert summary["solve_time"] == pytest.approx(in_process, abs=2.0)
     assert summary["bad_total"] == 0
     vehicles.take_setpoints()
     assert all(vehicles.holding)  # the hold on exit reached every quad

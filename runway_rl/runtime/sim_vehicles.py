@@ -150,6 +150,8 @@ class SimVehicles:
         self._seq = 0
         self._status = [MAV_STATE_ACTIVE] * q
         self.counts: Counter = Counter()
+        self.last_arrival: float | None = None  # clock time of the last setpoint (s)
+        self.phase_shifts = 0  # run(): times the steps moved away from the arrivals
         self.positions = [self.td.get(("agents", "position"))[0].clone()]  # [Q, 2] m per step
         self.actions: list[torch.Tensor] = []  # [Q, 2] m/s² commanded at each step
 
@@ -184,6 +186,7 @@ class SimVehicles:
                     self.counts["setpoint_lost"] += 1
                     continue
                 self._seq += 1
+                self.last_arrival = now
                 heapq.heappush(self._in, (now + self.faults.latency, self._seq, i, msg))
 
     # -------------------------------------------------------------- vehicles
@@ -265,11 +268,19 @@ class SimVehicles:
 
     def run(self, duration: float, should_stop=None) -> dict:
         """Fly in real time on a ``RealClock`` for ``duration`` s, or until Ctrl-C or
-        ``should_stop()`` returns True. Returns ``truth()``."""
+        ``should_stop()`` returns True. Returns ``truth()``.
+
+        Phase: a real vehicle takes a setpoint whenever it arrives; these step every dt.
+        When the setpoints keep arriving within dt/4 of a step (3 ticks running), whether
+        one makes that step or the next is left to scheduling jitter, so the steps move by
+        dt/2 (``phase_shifts`` counts it): the setpoints then arrive mid-step, as the
+        in-process evaluation has it.
+        """
         clock, dt = self.clock, self.dt
-        poll = dt / 20
+        poll, guard = dt / 20, dt / 4
         self.publish()
         t_next = clock.now() + dt
+        near, seen = 0, None
         while clock.now() < duration and not (should_stop is not None and should_stop()):
             now = clock.now()
             if now >= t_next - 1e-9:
@@ -280,6 +291,15 @@ class SimVehicles:
             due = [t_next, now + poll] + ([self._out[0][0]] if self._out else [])
             clock.sleep_until(min(due))
             self.pump()
+            if self.last_arrival is not None and self.last_arrival != seen:
+                seen = self.last_arrival
+                to_step = t_next - seen  # s until the next step
+                near = near + 1 if min(to_step, dt - to_step) < guard else 0
+                if near >= 3:
+                    t_next += dt / 2
+                    near = 0
+                    self.phase_shifts += 1
+                    log.info("setpoints arrive at the steps: steps moved by dt/2")
         return self.truth()
 
     def close(self) -> None:
