@@ -223,6 +223,7 @@ def pretrain(run: Run, stop: GracefulStop, bar) -> bool:
             run.actor, run.env_cfg, d.guidance, rounds=d.dagger_rounds, worlds=d.dagger_worlds,
             fit_steps=d.dagger_fit_steps, batch_size=d.dagger_batch, lr=d.dagger_lr,
             seed=d.seed + run.cfg.seed + 1, **kwargs)
+        run.learner.target_updater.hard_update()  # the target actor starts from the result
     n = d.pretrain_updates if run.demos is not None else 0
     while c["updates"] < n and not stop.requested:
         run.learner.step(run.demos, run.demos, demo_share=1.0)  # demonstrations only

@@ -30,6 +30,12 @@ class ForeachSoftUpdate(SoftUpdate):
         return pairs
 
     @torch.no_grad()
+    def hard_update(self) -> None:
+        """theta_target <- theta for every network (e.g. after pre-training the actor)."""
+        sources, targets = self._flat_pairs()
+        torch._foreach_copy_(targets, sources)
+
+    @torch.no_grad()
     def step(self) -> None:
         if not self.initialized:
             raise RuntimeError(f"{type(self).__name__} must be initialized (init_()) "
