@@ -1,5 +1,5 @@
 # Export a trained actor for the ground station:
-#   python -m runway_rl.export run=results/outdoor2q format=onnx   # -> RUN/actor.onnx
+#   python -m runway_rl.export run=results/outdoor2q format=onnx   # -> outputs/export/.../actor.onnx
 defaults:
   - base_export         # typed schema (runway_rl/runtime/cli_config.py)
   - _self_
@@ -7,7 +7,7 @@ defaults:
 run: null               # run directory of a trained policy
 checkpoint: null        # or a policy.pt file / checkpoint directory
 format: onnx
-out: null               # default RUN/actor.onnx
+out: null               # default: this call's output dir (outputs/export/DATE_TIME/actor.onnx)
 check: 10000            # observations on which onnxruntime and torch must agree (0: skip)
 tolerance: 1.0e-5       # max |a_onnx - a_torch| / accel_max
 opset: 17

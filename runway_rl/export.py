@@ -1,6 +1,6 @@
 """Export a trained actor for the ground station.
 
-    python -m runway_rl.export run=results/outdoor2q format=onnx    # -> RUN/actor.onnx
+    python -m runway_rl.export run=results/outdoor2q format=onnx    # -> outputs/export/…/actor.onnx
     python -m runway_rl.export run=results/outdoor2q out=/tmp/actor.onnx check=0
 
 Writes the actor as an ONNX model, observation [N, O] -> acceleration [N, 2] m/s², with
@@ -46,8 +46,7 @@ def run(cfg: DictConfig) -> int:
                          f"tolerance={cfg.tolerance})")
     actor, env_cfg = load_policy(src)
     src = Path(src)
-    out = Path(cfg.out) if cfg.out else (src / "actor.onnx" if src.is_dir()
-                                         else src.with_suffix(".onnx"))
+    out = Path(cfg.out) if cfg.out else _output_dir() / "actor.onnx"  # never into a run
     dim = RunwayInspectionEnv(env_cfg, batch_size=1).obs_dim
     data = export_onnx(actor, env_cfg, dim, out, opset=cfg.opset)
     print(f"wrote {out} ({len(data) / 1e6:.2f} MB, observation [N, {dim}] -> action [N, 2])")
@@ -64,6 +63,16 @@ def run(cfg: DictConfig) -> int:
 
 
 @hydra.main(config_path="../conf", config_name="export", version_base=None)
+def _output_dir() -> Path:
+    """Hydra's output directory of this call (outputs/export/DATE_TIME)."""
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        return Path(HydraConfig.get().runtime.output_dir)
+    except ValueError:  # not under Hydra
+        return Path("outputs") / "export"
+
+
 def main(cfg: DictConfig) -> None:
     try:
         code = run(cfg)
