@@ -1,18 +1,20 @@
 """D4PG learner throughput on CPU: gradient updates per second vs the arithmetic floor.
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/learner_throughput.py --threads 1
-    OMP_NUM_THREADS=2 .venv/bin/python benchmarks/learner_throughput.py --threads 2
+    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/learner_throughput.py --compile both --obs 42
 
 For the paper's networks (actor and critic 400-300, 51 atoms, batch 256) at observation
 sizes 42 and 296, with a uniform and a prioritised replay of 1e6 transitions, it measures
-  * updates/s of the full step: sample -> D4PGLearner.update -> priority update (best of
-    5 windows of 30 steps, and the average over all windows),
-  * the time split: sampling, loss forward, backward, Adam steps, target update, priorities,
-  * the floor set by the arithmetic: FLOPs of one update (counted layer by layer below)
-    divided by a measured matmul rate (256x400 @ 400x300), and a shape-aware floor (the
-    measured time of every GEMM of one update, each at its own shape).
-Prints a table; ``--out DIR`` also writes the record DIR/learner_throughput_<threads>t.json
-(the committed ones are in benchmarks/results/: ``--out benchmarks/results`` replaces them).
+  * updates/s of the full step, ``D4PGLearner.step``: sample -> update -> priority
+    update (best of 5 windows of 30 steps, and the average over all windows), eager and
+    (``--compile``) with the loss compiled by ``torch.compile``;
+  * the time split: sampling, loss forward, backward, Adam steps, target update, priorities;
+  * the floor set by the arithmetic: FLOPs of one update of the paper's D4PG (counted layer
+    by layer below) divided by a measured matmul rate (256x400 @ 400x300), and a
+    shape-aware floor (the measured time of every GEMM, each at its own shape). The
+    learner computes the critic's state part once for its two passes, so it does fewer
+    FLOPs than the paper's update ("gflop_per_update_ours"); the floor stays the paper's.
+Prints a table; writes JSON (``--out DIR``) only when asked.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ HIDDEN, ATOMS, ACT, BATCH = (400, 300), 51, 2, 256
 
 # ------------------------------------------------------------------ arithmetic
 def update_gemms(obs: int, n: int = BATCH, hidden=HIDDEN, atoms: int = ATOMS,
-                 act: int = ACT) -> list[tuple[int, int, int]]:
+                 act: int = ACT, shared: bool = False) -> list[tuple[int, int, int]]:
     """Every (M, K, N) matmul of one D4PG update (forward and backward), batch n.
 
     Actor: obs -> h1 -> h2 -> act. Critic: obs -> h1, (h1 -> h2) + (act -> h2), -> atoms.
@@ -51,7 +53,8 @@ def update_gemms(obs: int, n: int = BATCH, hidden=HIDDEN, atoms: int = ATOMS,
     g = []
     g += fwd(actor) + fwd(critic)  # target actor and target critic on s'
     g += fwd(critic) + wgrad(critic) + igrad([(h1, h2), (h2, atoms)])  # critic loss
-    g += fwd(actor) + fwd(critic)  # actor loss: mu(s), Z(s, mu(s)) with frozen critic
+    # actor loss: mu(s), Z(s, mu(s)) with frozen critic (shared: the state's part reused)
+    g += fwd(actor) + fwd(critic[2:] if shared else critic)
     g += igrad([(act, h2), (h2, atoms)])  # dZ/da through the frozen critic
     g += wgrad(actor) + igrad(actor[1:])  # back into the actor
     return g
@@ -110,20 +113,17 @@ def filled_buffer(obs: int, prioritized: bool, capacity: int) -> object:
     return rb
 
 
-def make_learner(obs: int) -> D4PGLearner:
+def make_learner(obs: int, compile: bool = False) -> D4PGLearner:
     torch.manual_seed(0)
     actor = make_actor(obs, Bounded(-2.0, 2.0, (ACT,)), hidden=HIDDEN)
     critic = make_critic(obs, ACT, n_atoms=ATOMS, hidden=HIDDEN)
-    return D4PGLearner(actor, critic, v_min=-1.0, v_max=32.0, n_atoms=ATOMS)
+    return D4PGLearner(actor, critic, v_min=-1.0, v_max=32.0, n_atoms=ATOMS, compile=compile)
 
 
 def full_step_rate(learner, rb, prioritized: bool, reps: int, trials: int) -> tuple[float, float]:
     """(best-window, whole-run) updates/s of sample -> update -> priority update."""
     def step():
-        s = rb.sample()
-        learner.update(s)
-        if prioritized:
-            rb.update_tensordict_priority(s)
+        learner.step(rb)
     t0 = time.perf_counter()
     best = time_call(step, reps, trials=trials)
     mean = (time.perf_counter() - t0) / (5 + reps * trials)
@@ -134,12 +134,13 @@ def split(learner, rb, prioritized: bool, reps: int) -> dict[str, float]:
     """Mean ms per phase of the same step as ``D4PGLearner.update``, timed phase by phase."""
     t = dict.fromkeys(["sample", "loss_forward", "backward", "adam", "target_update",
                        "priority_update"], 0.0)
-    loss, up = learner.loss, learner.target_updater
+    up = learner.target_updater
     for i in range(reps + 5):
         c0 = time.perf_counter()
         s = rb.sample()
         c1 = time.perf_counter()
-        out = loss(s)
+        out = learner.losses(**learner.loss.tensors(s))
+        s.set("td_error", out["td_error"])
         c2 = time.perf_counter()
         learner.actor_optim.zero_grad(set_to_none=True)
         learner.critic_optim.zero_grad(set_to_none=True)
@@ -159,6 +160,17 @@ def split(learner, rb, prioritized: bool, reps: int) -> dict[str, float]:
     return t
 
 
+def cpu_model() -> str:
+    """The CPU's model name (/proc/cpuinfo), e.g. "Intel(R) Xeon(R) Processor"."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return "unknown CPU"
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--threads", type=int, default=1)
@@ -166,18 +178,26 @@ def main() -> None:
     p.add_argument("--reps", type=int, default=30)
     p.add_argument("--trials", type=int, default=5)
     p.add_argument("--obs", type=int, nargs="+", default=[42, 296])
+    p.add_argument("--compile", choices=("off", "on", "both"), default="both",
+                   help="torch.compile the loss: off, on, or both (rows for each)")
     p.add_argument("--out", type=Path, default=None,
                    help="write the JSON record into this directory (default: print only)")
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     rows = []
-    print(f"threads={args.threads}, load {os.getloadavg()[0]:.2f} (1-min average)")
+    cpu = cpu_model()
+    print(f"{cpu}, threads={args.threads}, load {os.getloadavg()[0]:.2f} (1-min average)")
     for obs in args.obs:
         gemms = update_gemms(obs)
-        f = flops(gemms)
-        for prioritized in (False, True):
-            learner = make_learner(obs)
+        f, f_ours = flops(gemms), flops(update_gemms(obs, shared=True))
+        variants = {"off": [False], "on": [True], "both": [False, True]}[args.compile]
+        for prioritized, compiled in [(p, c) for p in (False, True) for c in variants]:
+            learner = make_learner(obs, compiled)
             rb = filled_buffer(obs, prioritized, args.capacity)
+            t0 = time.perf_counter()
+            for _ in range(3):  # the compilation happens here (or is read from the cache)
+                learner.step(rb)
+            warm = time.perf_counter() - t0
             load = os.getloadavg()[0]
             rate = matmul_rate()  # measured next to each run: the neighbours come and go
             floor_simple = rate * 1e9 / f
@@ -185,13 +205,16 @@ def main() -> None:
             ups, ups_mean = full_step_rate(learner, rb, prioritized, args.reps, args.trials)
             phases = split(learner, rb, prioritized, args.reps)
             row = {"obs": obs, "replay": "prioritized" if prioritized else "uniform",
+                   "compiled": compiled, "first_steps_s": warm, "cpu": cpu,
+                   "gflop_per_update_ours": f_ours / 1e9,
                    "capacity": len(rb), "threads": args.threads, "updates_per_s": ups,
                    "updates_per_s_whole_run": ups_mean, "gflop_per_update": f / 1e9,
                    "floor_simple": floor_simple, "floor_shapes": floor_shapes,
                    "frac_simple": ups / floor_simple, "frac_shapes": ups / floor_shapes,
                    "matmul_gflops": rate, "load": load, "split_ms": phases}
             rows.append(row)
-            print(f"obs {obs:3d} {row['replay']:11s}: {ups:6.1f} upd/s (whole run {ups_mean:5.1f}) "
+            print(f"obs {obs:3d} {row['replay']:11s} {'compiled' if compiled else 'eager':8s}: "
+                  f"{ups:6.1f} upd/s (whole run {ups_mean:5.1f}) "
                   f"| matmul {rate:4.1f} GFLOP/s, load {load:.1f} | floor {floor_simple:6.1f} "
                   f"(matmul rate) {floor_shapes:6.1f} (per-shape) -> "
                   f"{100 * ups / floor_simple:4.0f} % "

@@ -31,12 +31,15 @@ ROOT = Path(__file__).resolve().parents[1]
 RECIPES = {
     "paper": ["algo=d4pg", "demos=none"],  # the paper's Appendix A as is
     "fast": ["algo=d4pg_fast", "demos=none"],  # the default before the recipe work
-    "new": [],  # today's default (conf/config.yaml)
-    "new_nodemos": ["demos=none"],  # today's default algo, without demonstrations
+    "new": ["algo=d4pg_finetune", "demos=planner_dagger"],  # the default (conf/config.yaml)
+    # without demonstrations: the old default + the critic's LayerNorm
+    "new_nodemos": ["algo=d4pg_fast", "algo.critic_layer_norm=true", "demos=none"],
+    # demonstrations in the replay with Q-filtered BC, no DAgger (RLPD / DDPGfD style)
+    "replay_demos": ["algo=d4pg_fast", "algo.critic_layer_norm=true", "demos=planner"],
 }
 # training budget per task (updates) for the yardstick runs
-BUDGET = {"indoor1q": 40_000, "outdoor1q": 150_000, "indoor2q": 60_000,
-          "outdoor2q": 250_000, "outdoor2qf": 250_000}
+BUDGET = {"indoor1q": 30_000, "outdoor1q": 100_000, "indoor2q": 40_000,
+          "outdoor2q": 150_000, "outdoor2qf": 150_000}
 
 
 def held_target(curve: list[dict], target: float = 0.9, hold: int = 3):

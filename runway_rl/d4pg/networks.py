@@ -121,11 +121,11 @@ def policy_parts(actor: TensorDictSequential) -> tuple[nn.Module, torch.Tensor, 
 class ActionJoinCritic(nn.Module):
     """Critic body whose action joins at the last hidden layer (paper Appendix A).
 
-    state -> hidden[0] -> ... -> hidden[-2] (activated): ``features(obs)``, then
-    h = act(W_s·features + W_a·action + b) of size hidden[-1] and a linear head to
-    ``n_atoms`` logits: ``join(features, action)``. The split lets the learner compute
-    the state features once for the critic's two passes on the same states (replayed
-    action and policy action). ``layer_norm=True`` normalises every hidden
+    state -> hidden[0] -> ... -> hidden[-2] (activated) -> W_s·x + b, of size
+    hidden[-1]: ``features(obs)``; then h = act(features + W_a·action) and a linear head
+    to ``n_atoms`` logits: ``join(features, action)``. The split lets the learner compute
+    the state's part once for the critic's two passes on the same states (replayed
+    action and policy action): only W_a·action and the head run twice. ``layer_norm=True`` normalises every hidden
     pre-activation (LayerNorm before the activation, as RLPD / SimbaV2 do for stability).
     Hand-written: TorchRL's MLP/ValueOperator only concatenate observation and action at
     the input.
@@ -158,18 +158,18 @@ class ActionJoinCritic(nn.Module):
         init_final_layer(self.head, final_init)
 
     def features(self, observation: torch.Tensor) -> torch.Tensor:
-        """observation [..., O] -> state features [..., hidden[-2]]."""
-        return self.state_net(observation)
+        """observation [..., O] -> the state's part of the join [..., hidden[-1]]."""
+        return self.join_state(self.state_net(observation))
 
     def join(self, features: torch.Tensor, action: torch.Tensor,
              frozen: bool = False) -> torch.Tensor:
-        """features [..., hidden[-2]], action [..., A] -> logits [..., n_atoms].
+        """features [..., hidden[-1]], action [..., A] -> logits [..., n_atoms].
 
         ``frozen=True`` uses detached weights: the gradient reaches ``action`` (and
         ``features``) but no critic weight (the actor's loss)."""
         w = (lambda t: None if t is None else t.detach()) if frozen else (lambda t: t)
-        js, ja, hd = self.join_state, self.join_action, self.head
-        h = F.linear(features, w(js.weight), w(js.bias)) + F.linear(action, w(ja.weight))
+        ja, hd = self.join_action, self.head
+        h = features + F.linear(action, w(ja.weight))
         if self.join_norm is not None:
             n = self.join_norm
             h = F.layer_norm(h, n.normalized_shape, w(n.weight), w(n.bias), n.eps)

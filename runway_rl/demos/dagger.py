@@ -5,7 +5,11 @@ Each round flies B worlds of the training task (failures drawn as in training) u
 a mixture policy — per world, the guidance with probability beta, else the actor
 (beta: 1 in round 0, then max(0, 0.5 − 0.1·round)) — labels every visited state of a
 working quad with the guidance's command, adds the pairs to one growing dataset and
-fits the actor to it (squared error / a_max², Adam). The guidance must be a function
+fits the actor to it (squared error / a_max², Adam, learning rate decaying to a tenth over
+all rounds on a cosine). A round's flights with beta = 0 score the actor of the round
+before on fresh worlds; one last flight scores the last fit, and the actor ends with the
+best-scoring weights (the fit's result oscillates from round to round, as D4PG's does
+between evaluations). The guidance must be a function
 of the state the policy observes (greedy, or the planner with ``replan="step"``); its
 delay compensation reads the env's delay line (the commands actually sent), not its
 own record: a label computed from the commands the guidance *would* have sent predicts
@@ -15,6 +19,7 @@ Only the observation enters the dataset: the policy never sees the guidance.
 
 from __future__ import annotations
 
+import copy
 import logging
 import time
 
@@ -31,11 +36,25 @@ OBS, ACTION, ALIVE = ("agents", "observation"), ("agents", "action"), ("agents",
 
 def label_with(guidance: Guidance, env: RunwayInspectionEnv, td: TensorDict) -> torch.Tensor:
     """The guidance's command [B, Q, 2] m/s² in the env's current state, with its delay
-    compensation fed the env's delay line (the commands actually sent)."""
+    compensation fed the env's delay line (the commands actually sent).
+
+    With several quads, quad i's label is computed from what quad i observes: its own
+    last D commands, and none pending for the others (their delay lines are not in its
+    observation), so that every label is a function of the labelled observation."""
     fresh = td.get("step_count").reshape(-1) == 0
-    if not bool(fresh.all()) and guidance._batch is not None:
-        guidance.history = env.history.clone()
-    return guidance(td.clone()).get(ACTION)
+    start = bool(fresh.all()) or guidance._batch is None
+    q = env.n_agents
+    if start or q == 1:
+        if not start:
+            guidance.history = env.history.clone()
+        return guidance(td.clone()).get(ACTION)
+    labels = []
+    for i in range(q):  # Q small (2-12): one guidance call per quad's view
+        own = torch.zeros_like(env.history)
+        own[:, i] = env.history[:, i]
+        guidance.history = own
+        labels.append(guidance(td.clone()).get(ACTION)[:, i])
+    return torch.stack(labels, dim=1)
 
 
 def fly_round(actor, guidance: Guidance, env: RunwayInspectionEnv, beta: float,
@@ -82,14 +101,23 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
     half = (high - low) / 2
     params = [p for p in mlp.parameters() if p.requires_grad]
     optim = torch.optim.Adam(params, lr=lr)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(optim, T_max=max(1, rounds * fit_steps),
+                                                       eta_min=0.1 * lr)
     gen = torch.Generator().manual_seed(seed)
     pilot = make_guidance(guidance, env_cfg, **guidance_kwargs)
     data_obs, data_act, history = [], [], []
+    best = (-1.0, None)  # (flight success, weights) of the best actor flown alone
     t0 = time.perf_counter()
-    for r in range(rounds):
+    for r in range(rounds + 1):
         beta = 1.0 if r == 0 else max(0.0, 0.5 - 0.1 * r)
         env = RunwayInspectionEnv(env_cfg, batch_size=worlds, seed=seed + 1000 * r)
         o, a, success = fly_round(actor, pilot, env, beta, gen)
+        if beta == 0.0 and success > best[0]:
+            best = (success, copy.deepcopy(mlp.state_dict()))
+        if r == rounds:  # the last flight only scores the last fit
+            history.append({"round": r, "beta": beta, "flight_success": success,
+                            "seconds": time.perf_counter() - t0})
+            break
         data_obs.append(o)
         data_act.append(a)
         obs, act = torch.cat(data_obs), torch.cat(data_act)
@@ -100,10 +128,15 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
             optim.zero_grad(set_to_none=True)
             loss.backward()
             optim.step()
+            sched.step()
         history.append({"round": r, "beta": beta, "data": int(obs.shape[0]),
                         "loss": float(loss.detach()), "flight_success": success,
                         "seconds": time.perf_counter() - t0})
         log.info("DAgger round %d (beta %.1f): %d pairs, loss %.4f, round's flights %.0f %% "
                  "solved, %.0f s", r, beta, obs.shape[0], history[-1]["loss"],
                  100 * success, history[-1]["seconds"])
+    if best[1] is not None:
+        mlp.load_state_dict(best[1])
+        log.info("DAgger: kept the actor whose flights solved %.0f %% (last fit: %.0f %%)",
+                 100 * best[0], 100 * history[-1]["flight_success"])
     return history
