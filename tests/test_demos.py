@@ -155,3 +155,45 @@ def test_each_batch_holds_the_configured_share_of_demonstrations():
             assert (back["agents", "observation"][:, 0] == 1.0).all()
             assert s["priority_weight"].shape == (64,)
     assert not priorities
+
+
+def test_dagger_labels_read_the_commands_actually_sent():
+    """After the actor flew, the label is the guidance's command for the env's real delay
+    line: a guidance whose own record of its commands is the env's gives the same label,
+    one that remembers its own (unsent) commands gives another."""
+    from runway_rl.demos.dagger import label_with
+
+    cfg = preset("indoor", max_steps=30)  # D = 3
+    env = RunwayInspectionEnv(cfg, batch_size=8, seed=0)
+    g = make_guidance("planner", cfg, replan="step")
+    td = env.reset()
+    label_with(g, env, td)  # allocates the guidance's state at step 0
+    for _ in range(4):  # the "actor" flies: constant commands the guidance did not choose
+        td.set(("agents", "action"), torch.full((8, 1, 2), 1.5))
+        td = env.step(td)["next"]
+    label = label_with(g, env, td)
+    reference = make_guidance("planner", cfg, replan="step")
+    reference(td.clone())  # allocate, then give it the real delay line
+    reference.history = env.history.clone()
+    torch.testing.assert_close(label, reference(td.clone())["agents", "action"])
+    stale = make_guidance("planner", cfg, replan="step")
+    stale(td.clone())
+    stale.history = torch.full_like(env.history, -1.5)  # what it would have sent instead
+    assert not torch.allclose(label, stale(td.clone())["agents", "action"])
+
+
+@pytest.mark.slow
+def test_dagger_teaches_the_actor_the_two_by_two_task():
+    from runway_rl.demos.dagger import dagger_pretrain
+    from runway_rl.evaluation.harness import evaluate
+
+    cfg = preset("indoor", tiles_long=2, tiles_wide=2, max_steps=30)
+    env = RunwayInspectionEnv(cfg, batch_size=1)
+    torch.manual_seed(0)
+    actor = make_actor(env.obs_dim, env.agent_action_spec, hidden=(64, 64))
+    before = evaluate(cfg, actor, n_worlds=64, seed=5)["success_rate"]
+    hist = dagger_pretrain(actor, cfg, "greedy", rounds=4, worlds=64, fit_steps=300,
+                           batch_size=256, seed=0)
+    after = evaluate(cfg, actor, n_worlds=64, seed=5)["success_rate"]
+    assert before < 0.1 and after >= 0.8, (before, after, hist)
+    assert [h["beta"] for h in hist] == pytest.approx([1.0, 0.4, 0.3, 0.2, 0.0])  # + scoring
