@@ -38,8 +38,8 @@ RECIPES = {
     "replay_demos": ["algo=d4pg_fast", "algo.critic_layer_norm=true", "demos=planner"],
 }
 # training budget per task (updates) for the yardstick runs
-BUDGET = {"indoor1q": 30_000, "outdoor1q": 100_000, "indoor2q": 40_000,
-          "outdoor2q": 150_000, "outdoor2qf": 150_000}
+BUDGET = {"indoor1q": 30_000, "outdoor1q": 60_000, "indoor2q": 40_000,
+          "outdoor2q": 100_000, "outdoor2qf": 100_000}
 
 
 def held_target(curve: list[dict], target: float = 0.9, hold: int = 3):

@@ -9,3 +9,6 @@ defaults:
 critic_layer_norm: true
 actor_warmup: 5000
 lr_actor: 1.0e-5
+# the actor is wider and deeper than the critic: DAgger's cloning of the planner reached 98 % /
+# 13.4 s with 512-512-512 against 91-94 % / 15.3 s with the paper's 400-300 (indoor 1Q)
+actor_hidden: [512, 512, 512]

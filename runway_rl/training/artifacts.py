@@ -25,6 +25,11 @@ __all__ = ["ARTEFACTS", "POLICY_FILE", "PolicyArtefact", "export", "load_policy"
            "write_curve", "write_json"]
 
 
+def actor_hidden(algo) -> list[int]:
+    """The actor's hidden sizes of an ``algo`` config: ``actor_hidden``, else ``hidden``."""
+    return list(algo.get("actor_hidden") or algo["hidden"])
+
+
 @dataclass(frozen=True)
 class PolicyArtefact:
     """What rebuilds an actor: the task (its observation and action bounds) and the
@@ -38,7 +43,7 @@ class PolicyArtefact:
     @classmethod
     def of_config(cls, cfg, env_cfg: RunwayConfig) -> PolicyArtefact:
         """The artefact of a training config (``cfg.algo``) on the task ``env_cfg``."""
-        return cls(env_cfg, tuple(cfg.algo.hidden), str(cfg.algo.activation))
+        return cls(env_cfg, tuple(actor_hidden(cfg.algo)), str(cfg.algo.activation))
 
     def build(self, final_init: float | None = 3e-3):
         from runway_rl.d4pg import make_actor
@@ -75,7 +80,7 @@ def load_policy(path: str | Path):
 
     state = load_checkpoint(path)
     algo = state["config"]["algo"]
-    art = PolicyArtefact(RunwayConfig(**state["config"]["env"]), tuple(algo["hidden"]),
+    art = PolicyArtefact(RunwayConfig(**state["config"]["env"]), tuple(actor_hidden(algo)),
                          algo["activation"])
     actor = art.build()
     actor.load_state_dict(state["actor"])

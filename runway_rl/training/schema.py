@@ -21,6 +21,7 @@ class AlgoConfig:
 
     name: str = "d4pg"
     hidden: list[int] = field(default_factory=lambda: [400, 300])
+    actor_hidden: list[int] | None = None  # the actor's own sizes; None: hidden
     activation: str = "relu"
     final_init: float | None = 3e-3  # output layers ~ U(±final_init) (DDPG paper); null: default
     n_atoms: int = 51

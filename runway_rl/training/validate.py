@@ -40,8 +40,12 @@ def validate_config(cfg: DictConfig) -> RunwayConfig:
     env = env_config(cfg)
     a, c, r, e, t = cfg.algo, cfg.collector, cfg.replay, cfg.eval, cfg.trainer
     _need(a.name == "d4pg", "algo.name", "must be 'd4pg'", a.name)
-    _need(len(a.hidden) >= 1 and all(h >= 1 for h in a.hidden), "algo.hidden",
-          "must be a non-empty list of positive layer sizes", list(a.hidden))
+    _need(len(a.hidden) >= 2 and all(h >= 1 for h in a.hidden), "algo.hidden",
+          "must list at least two positive layer sizes (the critic's)", list(a.hidden))
+    _need(a.actor_hidden is None or (len(a.actor_hidden) >= 1
+                                     and all(h >= 1 for h in a.actor_hidden)),
+          "algo.actor_hidden", "must be null or a non-empty list of positive layer sizes",
+          a.actor_hidden if a.actor_hidden is None else list(a.actor_hidden))
     _need(a.activation in ACTIVATIONS, "algo.activation",
           f"must be one of {sorted(ACTIVATIONS)}", a.activation)
     _need(a.n_atoms >= 2, "algo.n_atoms", "must be >= 2", a.n_atoms)
