@@ -61,15 +61,42 @@ def final_evaluation(actor, env_cfg, cfg: DictConfig) -> dict:
     """The eval.json of a run, keyed as ``python -m runway_rl.evaluate`` keys its results:
     kinematics and dynamics without failures, with random failures as in training when
     the task has them, and for Q > 1 with quad 0 failing at 20 s (the paper's flights)."""
+    return {key: run_evaluation(actor, env_cfg, cfg, cfg.eval.final_n_worlds, m, f)
+            for key, (m, f) in final_cases(env_cfg).items()}
+
+
+def final_cases(env_cfg) -> dict:
+    """``final_evaluation``'s modes: {mode key: (dynamics, failure)}."""
     from runway_rl.evaluate import mode_key
 
-    n = cfg.eval.final_n_worlds
     cases = [(m, None) for m in ("kinematics", "dynamics")]
     if env_cfg.n_agents > 1 and env_cfg.failure_prob > 0:
         cases += [(m, "random") for m in ("kinematics", "dynamics")]
     if env_cfg.n_agents > 1:
         cases.append(("dynamics", (0, 20.0)))
-    return {mode_key(m, f): run_evaluation(actor, env_cfg, cfg, n, m, f) for m, f in cases}
+    return {mode_key(m, f): (m, f) for m, f in cases}
+
+
+BASELINES = ("planner", "greedy", "zigzag")  # flown beside every trained result
+
+
+def baseline_evaluation(env_cfg, cfg: DictConfig, guidances=BASELINES, modes=None) -> dict:
+    """The classical baselines on ``final_evaluation``'s worlds and modes (or the mode
+    keys ``modes``): {guidance: {mode key: statistics}}, {"error": "..."} for one that
+    cannot fly the task (e.g. a zigzag undefined for a shape or a number of quads)."""
+    from runway_rl.guidance import make_guidance
+
+    cases = {k: v for k, v in final_cases(env_cfg).items() if modes is None or k in modes}
+    out = {}
+    for name in guidances:
+        try:
+            g = make_guidance(name, env_cfg)
+            out[name] = {key: run_evaluation(g, env_cfg, cfg, cfg.eval.final_n_worlds, m, f)
+                         for key, (m, f) in cases.items()}
+        except Exception as err:  # noqa: BLE001  (a baseline that fails is recorded, not raised)
+            log.warning("baseline %s on %s: %s: %s", name, cfg.name, type(err).__name__, err)
+            out[name] = {"error": f"{type(err).__name__}: {err}"}
+    return out
 
 
 def periodic_evaluation(run: Run, best: BestPolicy, logger: RunLogger) -> dict:
@@ -222,6 +249,7 @@ def pretrain(run: Run, stop: GracefulStop, bar) -> bool:
         run.state.pretraining = dagger_pretrain(
             run.actor, run.env_cfg, d.guidance, rounds=d.dagger_rounds, worlds=d.dagger_worlds,
             fit_steps=d.dagger_fit_steps, batch_size=d.dagger_batch, lr=d.dagger_lr,
+            bf16=d.dagger_bf16,
             seed=d.seed + run.cfg.seed + 1, **kwargs)
         run.learner.target_updater.hard_update()  # the target actor starts from the result
     n = d.pretrain_updates if run.demos is not None else 0
@@ -250,6 +278,7 @@ def finish(run: Run, best: BestPolicy, logger: RunLogger) -> dict:
     else:
         result["selected"] = {"policy": "final", "updates": run.counters["updates"]}
     result["results"] = final_evaluation(run.actor, run.env_cfg, cfg)
+    result["baselines"] = baseline_evaluation(run.env_cfg, cfg)  # the same worlds and modes
     run.policy.save(run_dir / artifacts.POLICY_FILE, run.actor)
     artifacts.write_json(run_dir / "eval.json", result)
     artifacts.write_curve(run_dir / "learning_curve.csv", run.state.curve)

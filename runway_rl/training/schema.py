@@ -72,6 +72,7 @@ class DemosConfig:
     dagger_fit_steps: int = 2000  # supervised steps per round
     dagger_batch: int = 512
     dagger_lr: float = 1e-3
+    dagger_bf16: str = "auto"  # fit in bfloat16: auto (if the CPU has it natively) | on | off
 
 
 @dataclass

@@ -135,6 +135,8 @@ def validate_demos(cfg: DictConfig) -> None:
     for key in ("dagger_worlds", "dagger_fit_steps", "dagger_batch"):
         _need(d[key] >= 1, f"demos.{key}", "must be >= 1", d[key])
     _need(d.dagger_lr > 0, "demos.dagger_lr", "must be > 0", d.dagger_lr)
+    _need(d.dagger_bf16 in ("auto", "on", "off"), "demos.dagger_bf16",
+          "must be auto, on or off", d.dagger_bf16)
 
 
 def support_bounds(cfg: DictConfig, env: RunwayConfig) -> tuple[float, float]:
