@@ -29,23 +29,33 @@ def test_export_holds_the_small_artefacts(results):
 
 
 def test_figures_and_table(results, tmp_path):
+    from runway_rl.reporting.baselines import Baselines
     from runway_rl.reporting.figures import build_all
+    from runway_rl.reporting.records import read_json
     from runway_rl.reporting.table import COLUMNS, collect
-    from runway_rl.reporting.tables import write_table
+    from runway_rl.reporting.tables import num, write_table
 
-    paths = build_all(results, tmp_path, baselines=False)
+    source = Baselines(tmp_path / "cache", ("eval.final_n_worlds=2", "env.max_steps=5"))
+    paths = build_all(results, tmp_path, baselines=False, source=source)
     names = {p.name for p in paths}
     assert {"learning_curves.png", "learning_curves.pdf", "trajectory_outdoor2q.png",
             "trajectory_outdoor2q_failure20s.png"} <= names
     assert all(p.stat().st_size > 1000 for p in paths)
-    rows = collect(results)
-    modes = [r[1] for r in rows]
+    rows = collect(results, source)
+    ours = [r for r in rows if r[1] == "outdoor2q (learned)"]
+    modes = [r[2] for r in ours]
     assert modes == ["kinematics", "dynamics", "kinematics, random failures as in training",
                      "dynamics, random failures as in training", "dynamics, quad 0 fails at 20 s"]
-    assert all(r[0] == "outdoor 2Q (failure-tolerant)" for r in rows)
     # failure-free rows against the paper's 2QN (38.5 s), failure rows against its 2Q (44.7 s)
-    assert [(r[7], r[10]) for r in rows] == [
-        ("38.5", "outdoor 2QN (no failure)")] * 2 + [("44.7", "outdoor 2Q (failure-tolerant)")] * 3
+    sim = COLUMNS.index("paper sim time s")
+    assert [(r[0], r[sim]) for r in ours] == [
+        ("outdoor 2QN (no failure)", "38.5")] * 2 + [("outdoor 2Q (failure-tolerant)", "44.7")] * 3
+    # the planner beside each: the eval.json's, flown on the same worlds
+    planner = read_json(results / "outdoor2q" / "eval.json")["baselines"]["planner"]
+    key = ["kinematics", "dynamics", "kinematics_failure_random", "dynamics_failure_random",
+           "dynamics_failure_20s"]
+    assert [r[COLUMNS.index("planner success %")] for r in ours] == [
+        num(100 * planner[k]["success_rate"], 0) for k in key]
     md, _ = write_table(COLUMNS, rows, tmp_path / "table1")
     assert md.read_text().count("\n") == 2 + len(rows)
 

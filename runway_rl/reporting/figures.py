@@ -5,7 +5,11 @@
 Writes under ``--out``: ``learning_curves.{png,pdf}`` (all trained results, one line
 per seed: ``results/NAME`` or ``results/NAME/seed*``), ``trajectory_<NAME>.{png,pdf}``
 for each trained policy (and ``_failure<T>s``, quad 0 failing mid-flight, for multi-quad ones), and
-``trajectory_baseline_<guidance>_<case>`` for the planner and the zigzag.
+``trajectory_baseline_<guidance>_<case>`` for the planner and the zigzag; the ablation
+studies' ``grid_size``, ``delay_curves``, ``delay_final``, ``swarm_size``, ``swarm_pattern``
+(+ ``swarm_sweep.md``), each skipped with a one-line note while its results are missing
+(``studies``, ``study_figures``). Baseline numbers a result's eval.json lacks are computed
+on its worlds and cached under ``--cache`` (``baselines``), never written into results/.
 """
 
 from __future__ import annotations
@@ -20,8 +24,13 @@ from runway_rl.envs import RunwayConfig
 from runway_rl.envs.worlds import scripted_failures
 from runway_rl.evaluation.initial_conditions import initial_positions
 from runway_rl.experiments import compose_config, experiment_env
+from runway_rl.reporting.baselines import DEFAULT_CACHE, Baselines
+from runway_rl.reporting.delay import delay_curves_figure, delay_final_figure
+from runway_rl.reporting.grid_size import grid_size_figure
 from runway_rl.reporting.learning_curves import plot_learning_curves
 from runway_rl.reporting.record import record_flight
+from runway_rl.reporting.studies import SHAPES, note
+from runway_rl.reporting.swarm import swarm_pattern, swarm_size_figure
 from runway_rl.reporting.trajectories import plot_trajectory
 from runway_rl.training.artifacts import load_policy
 
@@ -88,7 +97,26 @@ def baseline_figures(out: Path) -> list[Path]:
     return paths
 
 
-def build_all(results: Path, out: Path, baselines: bool = True) -> list[Path]:
+def study_figures(results: Path, out: Path, source: Baselines) -> list[Path]:
+    """The ablation studies' figures (``studies``); each one missing its results is
+    skipped with a one-line note. The C / L shapes' and the swarms' trajectories are
+    ``trajectory_<NAME>`` (``build_all``); ``swarm_pattern`` sets the largest swarm beside
+    the planner."""
+    paths = grid_size_figure(results, out, source)
+    paths += delay_curves_figure(results, out)
+    paths += delay_final_figure(results, out, source)
+    paths += swarm_size_figure(results, out, source)
+    paths += swarm_pattern(results, out)
+    for name in SHAPES:
+        if name not in find_results(results):
+            note(f"trajectory_{name}", f"no trained policy in {results}/{name}")
+    return paths
+
+
+def build_all(results: Path, out: Path, baselines: bool = True, studies: bool = True,
+              source: Baselines | None = None) -> list[Path]:
+    """Every figure; ``source``: where the studies' baseline numbers come from (default:
+    computed where a result lacks them, cached under ``baselines.DEFAULT_CACHE``)."""
     found = find_results(results)
     paths = []
     if found:
@@ -99,6 +127,8 @@ def build_all(results: Path, out: Path, baselines: bool = True) -> list[Path]:
             paths += trajectory_figures(name, runs[0], out)
     if baselines:
         paths += baseline_figures(out)
+    if studies:
+        paths += study_figures(results, out, source or Baselines())
     return paths
 
 
@@ -106,10 +136,14 @@ def main(argv=None) -> None:
     ap = ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--results", type=Path, default=Path("results"))
     ap.add_argument("--out", type=Path, default=Path("figures"))
-    ap.add_argument("--no-baselines", action="store_true")
+    ap.add_argument("--no-baselines", action="store_true", help="no baseline trajectories")
+    ap.add_argument("--no-studies", action="store_true", help="no ablation-study figures")
+    ap.add_argument("--cache", type=Path, default=DEFAULT_CACHE,
+                    help="where baseline numbers missing from results are cached")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
-    for p in build_all(args.results, args.out, baselines=not args.no_baselines):
+    for p in build_all(args.results, args.out, baselines=not args.no_baselines,
+                       studies=not args.no_studies, source=Baselines(args.cache)):
         print(p)
 
 

@@ -20,6 +20,9 @@ TABLE1 = {
     "outdoor2qep": ("2QEP", 38.8, 47.7, 100),
 }
 
+# docs/paper.md: training success rates (%) of the grid-size study (two fault-tolerant quads)
+TRAINING_SUCCESS = {"outdoor2q": 97, "grid4x": 80, "grid9x": 34}
+
 # the paper's 2Q / 2QF numbers are flights in which a quad fails: without a failure the
 # same models compare with its failure-free 2QN row
 NO_FAILURE_ROW = {"outdoor2q": "outdoor2qn", "outdoor2qf": "outdoor2qn"}
@@ -49,4 +52,5 @@ def paper_times(key: str | None) -> tuple:
     return (entry[1], entry[2]) if entry else (None, None)
 
 
-__all__ = ["NO_FAILURE_ROW", "REFERENCE_POINTS", "TABLE1", "paper_row", "paper_times"]
+__all__ = ["NO_FAILURE_ROW", "REFERENCE_POINTS", "TABLE1", "TRAINING_SUCCESS", "paper_row",
+           "paper_times"]
