@@ -3,12 +3,12 @@
 defaults:
   - base_train          # typed schema (runway_rl/training/schema.py)
   - env: indoor
-  - algo: d4pg_fast     # paper D4PG + critic lr 3e-4 and faster noise decay (algo=d4pg: paper as is)
+  - algo: d4pg_finetune # D4PG fine-tuning a pre-trained actor (algo=d4pg: the paper's; d4pg_fast: before)
   - collector: local
   - replay: uniform     # the authors' code default (replay=prioritized for PER)
   - logger: default
   - eval: default
-  - demos: none         # demonstrations before training: none | planner | greedy
+  - demos: planner_dagger  # DAgger from the planner, then its flights in the batches (none: plain RL)
   - _self_
 
 name: indoor1q
@@ -18,7 +18,7 @@ resume: null
 export: null        # e.g. export=results/indoor1q: copy policy, config, eval.json, curve there
 
 trainer:
-  max_updates: 100000
+  max_updates: 10000          # D4PG updates after the pre-training (paper recipe: 100000)
   updates_per_frame: 0.03125   # 1 update per 32 stored transitions
   checkpoint_every: 5000
   learner_threads: 1

@@ -39,6 +39,10 @@ TINY = [
     "trainer.updates_per_frame=0.25", "eval.every_updates=10", "eval.n_worlds=4",
     "eval.final_n_worlds=4", "logger.wandb.enabled=false", "logger.log_every=5",
     "trainer.progress=false", "env.max_steps=20",
+    # the default recipe, shrunk: one DAgger round on 4 worlds, a small actor, its flights
+    "algo.actor_hidden=[32,32]", "algo.actor_warmup=5", "demos.dagger_rounds=1",
+    "demos.dagger_worlds=4", "demos.dagger_fit_steps=5", "demos.dagger_batch=32",
+    "demos.worlds=4", "demos.steps=20",
 ]
 # the shared run: two quads, random failures (every final-evaluation mode), PER, wandb
 TINY_RUN = ["+experiment=outdoor2q", "replay=prioritized", "logger.wandb.enabled=true"]

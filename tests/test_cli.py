@@ -20,7 +20,7 @@ from runway_rl.training.validate import ConfigError
     ("algo.n_atoms=many",
      "algo.n_atoms: Value 'many' of type 'str' could not be converted to Integer"),
     ("+experiment=outdoor7q", "experiment=outdoor7q: unknown option (known: delay, grid4x, "),
-    ("algo=d5pg", "algo=d5pg: unknown option (known: d4pg, d4pg_fast)"),
+    ("algo=d5pg", "algo=d5pg: unknown option (known: d4pg, d4pg_fast, d4pg_finetune)"),
     ("trainer.max_updates=[1", "bad override syntax: "),
 ])
 def test_composition_errors_become_one_line(override, line):

@@ -112,14 +112,22 @@ def test_bad_values_fail_naming_the_key(override, key):
     assert str(err.value).startswith(key)
 
 
-def test_algo_d4pg_is_the_paper_and_the_default_changes_only_three_keys():
-    """algo=d4pg: Appendix A as printed; the default d4pg_fast differs in exactly the
-    critic lr and the noise schedule (what RESULTS.md measured)."""
-    paper, fast = _compose("algo=d4pg").algo, _compose().algo
+def test_algo_d4pg_is_the_paper_and_the_others_change_what_results_measured():
+    """algo=d4pg: Appendix A as printed; d4pg_fast differs in exactly the critic lr and
+    the noise schedule; the default d4pg_finetune adds the critic's LayerNorm, the
+    critic-only warm-up, a 10x smaller actor lr and a 512-512-512 actor (RESULTS.md)."""
+    paper, fast = _compose("algo=d4pg").algo, _compose("algo=d4pg_fast").algo
+    tune = _compose().algo
     assert (paper.lr_actor, paper.lr_critic, paper.batch_size, paper.n_steps) == (
         1e-4, 1e-4, 256, 5)
     assert (paper.noise_decay, paper.noise_episodes, paper.target_eps) == (
         0.99998, "per_world", 0.001)
-    differ = {k for k in paper if paper[k] != fast[k]}
-    assert differ == {"lr_critic", "noise_decay", "noise_episodes"}
+    assert {k for k in paper if paper[k] != fast[k]} == {"lr_critic", "noise_decay",
+                                                          "noise_episodes"}
     assert (fast.lr_critic, fast.noise_decay, fast.noise_episodes) == (3e-4, 0.9997, "total")
+    assert {k for k in fast if fast[k] != tune[k]} == {"critic_layer_norm", "actor_warmup",
+                                                        "lr_actor", "actor_hidden"}
+    assert (tune.lr_actor, tune.actor_warmup, list(tune.actor_hidden)) == (
+        1e-5, 5000, [512, 512, 512])
+    demos = _compose().demos
+    assert (demos.guidance, demos.replan, demos.dagger_rounds) == ("planner", "step", 12)

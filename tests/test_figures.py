@@ -25,7 +25,7 @@ def test_export_holds_the_small_artefacts(results):
     assert sum(f.stat().st_size for f in d.iterdir()) < 5 * 2**20
     with open(d / "learning_curve.csv") as fh:
         rows = list(csv.DictReader(fh))
-    assert [int(float(r["updates"])) for r in rows] == [0, 10, 20]
+    assert [int(float(r["updates"])) for r in rows] == [0, 0, 10, 20]  # + after pre-training
 
 
 def test_figures_and_table(results, tmp_path):

@@ -39,7 +39,9 @@ def test_cli_run_writes_its_artefacts(tiny_run):
     assert set(ev["results"]) == {"kinematics", "dynamics", "kinematics_failure_random",
                                   "dynamics_failure_random", "dynamics_failure_20s"}
     assert all(r["n_worlds"] == 4 for r in ev["results"].values())
-    assert [row["updates"] for row in _curve(tiny_run)] == [0, 10, 20]
+    # before and after the pre-training (one DAgger round), then every 10 updates
+    assert [row["updates"] for row in _curve(tiny_run)] == [0, 0, 10, 20]
+    assert [r["round"] for r in ev["pretraining"]] == [0, 1]  # the round + its scoring flight
     assert load_checkpoint(tiny_run)["counters"]["updates"] == 20
 
 
@@ -55,7 +57,7 @@ def test_resume_continues_and_records_the_change(tiny_run, tmp_path):
     assert c2["frames"] > c1["frames"] and c2["transitions"] > c1["transitions"]
     assert c2["replay_size"] == min(5000, c1["replay_size"] + (c2["transitions"]
                                                                - c1["transitions"]))
-    assert [row["updates"] for row in _curve(run)] == [0, 10, 20, 30]
+    assert [row["updates"] for row in _curve(run)] == [0, 0, 10, 20, 30]
     # the run dir's config says what it trained with; the change is logged
     saved = OmegaConf.load(run / "config.yaml")
     assert saved.trainer.max_updates == 30 and saved.resume is None and saved.export is None
@@ -84,7 +86,8 @@ def test_resume_restores_state_exactly(tiny_run):
     for i, s in restored["critic_optim"]["state"].items():
         assert torch.equal(s["exp_avg"], state["learner"]["critic_optim"]["state"][i]["exp_avg"])
     assert len(run.replay) == state["counters"]["replay_size"] > 0
-    assert run.counters == {**state["counters"], "demos": 0}
+    assert run.counters == state["counters"]
+    assert run.counters["demos"] == len(run.demos) > 0  # the demonstrations came back too
     assert run.state.credit == state["credit"] and run.state.curve == state["curve"]
 
 
@@ -92,7 +95,7 @@ def test_same_seed_same_evaluations(tiny_run, final_run):
     """The CLI run and an in-process run of its config (wandb off, another eval.select)
     make the same periodic evaluations."""
     a, b = _curve(tiny_run), _curve(final_run[1])
-    assert [r["updates"] for r in a] == [r["updates"] for r in b] == [0, 10, 20]
+    assert [r["updates"] for r in a] == [r["updates"] for r in b] == [0, 0, 10, 20]
     for ra, rb in zip(a, b):
         for key in ("success_rate", "mean_return", "tiles_left_mean", "target_mean_return"):
             assert ra[key] == rb[key], (ra["updates"], key)

@@ -10,4 +10,4 @@ env:
   max_steps: 1000
   failure_prob: 0.5
 trainer:
-  max_updates: 600000
+  max_updates: 40000   # after pre-training (paper recipe: 600000)

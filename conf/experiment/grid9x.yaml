@@ -10,4 +10,4 @@ env:
   max_steps: 1500
   failure_prob: 0.5
 trainer:
-  max_updates: 1000000
+  max_updates: 50000   # after pre-training (paper recipe: 1000000)

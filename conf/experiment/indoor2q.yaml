@@ -6,4 +6,4 @@ name: indoor2q
 env:
   n_agents: 2
 trainer:
-  max_updates: 150000
+  max_updates: 15000   # after pre-training (paper recipe: 150000)

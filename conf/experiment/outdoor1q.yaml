@@ -4,4 +4,4 @@ defaults:
   - override /env: outdoor
 name: outdoor1q
 trainer:
-  max_updates: 200000
+  max_updates: 20000   # after pre-training (paper recipe: 200000)

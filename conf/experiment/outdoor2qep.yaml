@@ -10,4 +10,4 @@ env:
 algo:
   v_margin: 5.0
 trainer:
-  max_updates: 300000
+  max_updates: 30000   # after pre-training (paper recipe: 300000)

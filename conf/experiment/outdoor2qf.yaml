@@ -9,4 +9,4 @@ env:
   n_agents: 2
   failure_prob: 0.0
 trainer:
-  max_updates: 300000
+  max_updates: 30000   # after pre-training (paper recipe: 300000)

@@ -6,4 +6,4 @@ name: outdoor2qn
 env:
   n_agents: 2
 trainer:
-  max_updates: 300000
+  max_updates: 30000   # after pre-training (paper recipe: 300000)

@@ -8,4 +8,4 @@ env:
   shape: L
   failure_prob: 0.5
 trainer:
-  max_updates: 300000
+  max_updates: 30000   # after pre-training (paper recipe: 300000)

@@ -7,4 +7,4 @@ env:
   n_agents: 3
   proximity_c2: 2.15
 trainer:
-  max_updates: 300000
+  max_updates: 30000   # after pre-training (paper recipe: 300000)

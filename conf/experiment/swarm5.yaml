@@ -7,4 +7,4 @@ env:
   n_agents: 5
   proximity_c2: 1.08
 trainer:
-  max_updates: 300000
+  max_updates: 30000   # after pre-training (paper recipe: 300000)
