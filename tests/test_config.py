@@ -39,7 +39,8 @@ def test_experiment_trains_evaluates_and_checkpoints(name, tmp_path):
     from runway_rl.training.build import build_run
 
     cfg = _compose(f"+experiment={name}", "replay.capacity=1000", "algo.batch_size=8",
-                   "logger.wandb.enabled=false", "env.max_steps=8")
+                   "logger.wandb.enabled=false", "env.max_steps=8",
+                   "demos.worlds=3", "demos.steps=8")  # 3 demonstration flights of 8 steps
     run = build_run(cfg, tmp_path)
     q, accel_max = run.env_cfg.n_agents, run.env_cfg.accel_max
     with torch.no_grad():  # as in the collectors
