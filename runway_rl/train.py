@@ -238,7 +238,9 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False, parts: Run | Non
 def pretrain(run: Run, stop: GracefulStop, bar) -> bool:
     """Before collection, in a fresh run: ``demos.dagger_rounds`` DAgger rounds of the
     actor (``demos/dagger.py``), then ``demos.pretrain_updates`` D4PG updates on the
-    demonstrations alone; a checkpoint after them. Returns whether it pre-trained."""
+    demonstrations alone; a checkpoint after them. Returns whether it pre-trained.
+    A stop request (Ctrl-C, SIGTERM) ends DAgger between rounds; the checkpoint then
+    records no pre-training, so ``resume=`` pre-trains again from the start."""
     d, c = run.cfg.demos, run.counters
     if c.get("pretrained") or (d.dagger_rounds == 0 and d.pretrain_updates == 0):
         return False
@@ -249,7 +251,7 @@ def pretrain(run: Run, stop: GracefulStop, bar) -> bool:
         run.state.pretraining = dagger_pretrain(
             run.actor, run.env_cfg, d.guidance, rounds=d.dagger_rounds, worlds=d.dagger_worlds,
             fit_steps=d.dagger_fit_steps, batch_size=d.dagger_batch, lr=d.dagger_lr,
-            bf16=d.dagger_bf16,
+            bf16=d.dagger_bf16, should_stop=lambda: bool(stop.requested),
             seed=d.seed + run.cfg.seed + 1, **kwargs)
         run.learner.target_updater.hard_update()  # the target actor starts from the result
     n = d.pretrain_updates if run.demos is not None else 0

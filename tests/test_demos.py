@@ -197,3 +197,23 @@ def test_dagger_teaches_the_actor_the_two_by_two_task():
     after = evaluate(cfg, actor, n_worlds=64, seed=5)["success_rate"]
     assert before < 0.1 and after >= 0.8, (before, after, hist)
     assert [h["beta"] for h in hist] == pytest.approx([1.0, 0.4, 0.3, 0.2, 0.0])  # + scoring
+
+
+def test_dagger_stops_between_rounds_when_asked():
+    """A stop request (the train loop's Ctrl-C / SIGTERM flag) ends DAgger before the next
+    round: two rounds of ten run, the flag is read before each and once more."""
+    from runway_rl.demos.dagger import dagger_pretrain
+
+    cfg = preset("indoor", tiles_long=2, tiles_wide=2, max_steps=30)
+    env = RunwayInspectionEnv(cfg, batch_size=1)
+    torch.manual_seed(0)
+    actor = make_actor(env.obs_dim, env.agent_action_spec, hidden=(32, 32))
+    calls = []
+
+    def should_stop():
+        calls.append(1)
+        return len(calls) > 2
+
+    hist = dagger_pretrain(actor, cfg, "greedy", rounds=10, worlds=8, fit_steps=5,
+                           batch_size=32, seed=0, should_stop=should_stop)
+    assert [h["round"] for h in hist] == [0, 1] and len(calls) == 3

@@ -90,9 +90,13 @@ def cpu_has_bf16() -> bool:
 
 def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
                     worlds: int, fit_steps: int, batch_size: int = 512, lr: float = 1e-3,
-                    seed: int = 0, bf16: str = "auto", **guidance_kwargs) -> list[dict]:
+                    seed: int = 0, bf16: str = "auto", should_stop=None,
+                    **guidance_kwargs) -> list[dict]:
     """Run ``rounds`` DAgger rounds on ``actor`` (trained in place); returns one dict
     per round (round, beta, data, loss, success of the round's flights, seconds).
+
+    should_stop: a callable checked before each round (e.g. Ctrl-C seen): when it returns
+    true the rounds end there and the best actor so far is kept.
 
     bf16: "on" fits under ``torch.autocast`` to bfloat16 (weights stay float32), "off"
     in float32, "auto" on when the CPU has native bf16 (~3x faster fits on an AMX Xeon)."""
@@ -116,6 +120,9 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
     best = (-1.0, None)  # (flight success, weights) of the best actor flown alone
     t0 = time.perf_counter()
     for r in range(rounds + 1):
+        if should_stop is not None and should_stop():
+            log.warning("DAgger stopped before round %d of %d", r, rounds)
+            break
         beta = 1.0 if r == 0 else 0.0 if r == rounds else max(0.0, 0.5 - 0.1 * r)
         env = RunwayInspectionEnv(env_cfg, batch_size=worlds, seed=seed + 1000 * r)
         o, a, success = fly_round(actor, pilot, env, beta, gen)
