@@ -37,7 +37,8 @@ RECIPES = {
     # demonstrations in the replay with Q-filtered BC, no DAgger (RLPD / DDPGfD style)
     "replay_demos": ["algo=d4pg_fast", "algo.critic_layer_norm=true", "demos=planner"],
 }
-# training budget per task (updates) for the yardstick runs
+# training budget per task (updates) for the recipes without DAgger; "new" (the default)
+# trains for its experiment's own budget (conf/experiment/, conf/config.yaml)
 BUDGET = {"indoor1q": 30_000, "outdoor1q": 60_000, "indoor2q": 40_000,
           "outdoor2q": 100_000, "outdoor2qf": 100_000}
 
@@ -141,11 +142,13 @@ def train(args) -> None:
                 if (run / "eval.json").exists():
                     print(f"done already: {run}")
                     continue
+                budget = args.updates or (None if recipe == "new" else BUDGET[task])
                 over = [f"+experiment={task}", f"seed={seed}", *RECIPES[recipe],
-                        f"trainer.max_updates={args.updates or BUDGET[task]}",
+                        *([f"trainer.max_updates={budget}"] if budget else []),
                         "trainer.progress=false", f"hydra.run.dir={run}", *args.extra]
                 if (run / "checkpoints" / "latest").exists():
-                    over = [f"resume={run}", *over[3:4]]
+                    over = [f"resume={run}",
+                            *([f"trainer.max_updates={budget}"] if budget else [])]
                 print("python -m runway_rl.train " + " ".join(over), flush=True)
                 env = {**os.environ, "OMP_NUM_THREADS": "1"}
                 subprocess.run([sys.executable, "-m", "runway_rl.train", *over], cwd=ROOT,
