@@ -28,6 +28,21 @@ def test_export_holds_the_small_artefacts(results):
     assert [int(float(r["updates"])) for r in rows] == [0, 0, 10, 20]  # + after pre-training
 
 
+def test_export_over_an_earlier_one_leaves_none_of_its_files(tiny_run, tmp_path):
+    """Exporting a never-resumed run over an export of a resumed one: the earlier
+    ``resumes.yaml`` goes, every file is the new run's."""
+    from runway_rl.training.artifacts import export
+
+    dest = tmp_path / "results" / "outdoor2q"
+    dest.mkdir(parents=True)
+    (dest / "resumes.yaml").write_text("- updates: 43438\n")
+    (dest / "policy.pt").write_bytes(b"old")
+    assert not (tiny_run / "resumes.yaml").exists()
+    export(tiny_run, dest)
+    assert not (dest / "resumes.yaml").exists()
+    assert (dest / "policy.pt").read_bytes() == (tiny_run / "policy.pt").read_bytes()
+
+
 def test_figures_and_table(results, tmp_path):
     from runway_rl.reporting.baselines import Baselines
     from runway_rl.reporting.figures import build_all

@@ -27,21 +27,33 @@ algo:
   hidden:
   - 400
   - 300
+  actor_hidden:
+  - 512
+  - 512
+  - 512
   activation: relu
   final_init: 0.003
   n_atoms: 51
   v_min: null
   v_max: null
   v_margin: 0.0
-  lr_actor: 0.0001
+  lr_actor: 1.0e-05
   lr_critic: 0.0003
   gamma: 0.99
   n_steps: 5
   target_eps: 0.001
   batch_size: 256
   noise_scale: 0.3333333333333333
-  noise_decay: 0.999
+  noise_decay: 0.9997
   noise_episodes: total
+  critic_layer_norm: true
+  lr_schedule: constant
+  lr_final: 0.1
+  lr_decay_updates: null
+  target_noise: 0.0
+  target_noise_clip: 0.5
+  compile: false
+  actor_warmup: 5000
 collector:
   backend: local
   workers: -1
@@ -82,12 +94,33 @@ eval:
   curve_seed: 777
   select: best
 trainer:
-  max_updates: 240000
+  max_updates: 30000
   updates_per_frame: 0.03125
   checkpoint_every: 5000
   learner_threads: 1
   progress: false
   max_frames: -1
+demos:
+  guidance: planner
+  replan: step
+  worlds: 256
+  steps: 600
+  noise: 0.0
+  seed: 4242
+  share: 0.25
+  share_final: null
+  share_anneal_updates: 0
+  bc_weight: 10.0
+  bc_weight_final: null
+  bc_anneal_updates: 0
+  q_filter: false
+  pretrain_updates: 0
+  dagger_rounds: 12
+  dagger_worlds: 256
+  dagger_fit_steps: 2000
+  dagger_batch: 512
+  dagger_lr: 0.001
+  dagger_bf16: auto
 name: outdoor2qf
 seed: 0
 device: auto

@@ -105,8 +105,12 @@ def read_curve(path: Path) -> list[dict]:
 
 
 def export(run_dir: Path, dest: Path) -> None:
-    """Copy a run's small artefacts to ``dest`` (e.g. results/indoor1q)."""
+    """Copy a run's small artefacts to ``dest`` (e.g. results/indoor1q); an artefact the
+    run lacks (e.g. ``resumes.yaml`` of a run never resumed) is removed from ``dest``, so
+    that nothing of an earlier export stays beside the new one."""
     dest.mkdir(parents=True, exist_ok=True)
     for name in ARTEFACTS:
         if (run_dir / name).exists():
             shutil.copy2(run_dir / name, dest / name)
+        elif (dest / name).exists():
+            (dest / name).unlink()
