@@ -43,6 +43,13 @@ BUDGET = {"indoor1q": 30_000, "outdoor1q": 60_000, "indoor2q": 40_000,
           "outdoor2q": 100_000, "outdoor2qf": 100_000}
 
 
+# legend names of run folders (the parent directory of a run names its recipe)
+LABELS = {"results": "new (default; results/)", "new": "new (default)",
+          "fast": "fast (the previous default)", "paper": "paper (algo=d4pg)",
+          "new400": "new, 400-300 actor", "greedy_replay": "fast + LN + greedy demos in replay",
+          "fast_100k": "previous default, 100 k updates (AMD EPYC)"}
+
+
 def held_target(curve: list[dict], target: float = 0.9, hold: int = 3):
     """First curve row from which ``hold`` consecutive evaluations reach ``target``."""
     run = 0
@@ -123,7 +130,8 @@ def figure(infos: list[dict], path: Path) -> None:
         for info in (i for i in infos if i["name"] == task):
             xs = [r["wall_s"] / 60 for r in info["curve"]]
             ys = [100 * (r.get("success_rate") or 0.0) for r in info["curve"]]
-            ax.plot(xs, ys, label=f"{Path(info['run']).parent.name} seed {info['seed']}")
+            recipe = Path(info["run"]).parent.name
+            ax.plot(xs, ys, label=f"{LABELS.get(recipe, recipe)}, seed {info['seed']}")
         ax.axhline(90, color="grey", lw=0.8, ls="--")
         ax.set(title=task, xlabel="training wall-clock (min, 2-core CPU)",
                ylabel="periodic evaluation success (%)", ylim=(-2, 102))
