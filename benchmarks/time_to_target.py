@@ -151,12 +151,11 @@ def train(args) -> None:
                     print(f"done already: {run}")
                     continue
                 budget = args.updates or (None if recipe == "new" else BUDGET[task])
-                over = [f"+experiment={task}", f"seed={seed}", *RECIPES[recipe],
-                        *([f"trainer.max_updates={budget}"] if budget else []),
+                cap = [f"trainer.max_updates={budget}"] if budget else []
+                over = [f"+experiment={task}", f"seed={seed}", *RECIPES[recipe], *cap,
                         "trainer.progress=false", f"hydra.run.dir={run}", *args.extra]
                 if (run / "checkpoints" / "latest").exists():
-                    over = [f"resume={run}",
-                            *([f"trainer.max_updates={budget}"] if budget else [])]
+                    over = [f"resume={run}", *cap]
                 print("python -m runway_rl.train " + " ".join(over), flush=True)
                 env = {**os.environ, "OMP_NUM_THREADS": "1"}
                 subprocess.run([sys.executable, "-m", "runway_rl.train", *over], cwd=ROOT,

@@ -25,7 +25,7 @@ from runway_rl.reporting.paper import TABLE1, TRAINING_SUCCESS
 from runway_rl.reporting.records import read_json
 from runway_rl.reporting.save import save_figure
 from runway_rl.reporting.smoothing import ema
-from runway_rl.reporting.studies import GRID_SIZES, mean_of, note, result_runs
+from runway_rl.reporting.studies import GRID_SIZES, as_float, mean_of, note, result_runs
 from runway_rl.training.artifacts import read_curve
 
 MODES = (("dynamics", "no failure", "-", "o"),
@@ -72,13 +72,13 @@ def grid_size_figure(results: Path, out: Path, baselines: Baselines) -> list[Pat
                 succ = [learned_stat(runs[n], mode, "success_rate") for n in GRID_SIZES]
                 time = [learned_stat(runs[n], mode, "solve_time_mean") for n in GRID_SIZES]
             else:
-                succ = [_nan(stat(base[n], g, mode, "success_rate")) for n in GRID_SIZES]
-                time = [_nan(stat(base[n], g, mode, "solve_time_mean")) for n in GRID_SIZES]
+                succ = [as_float(stat(base[n], g, mode, "success_rate")) for n in GRID_SIZES]
+                time = [as_float(stat(base[n], g, mode, "solve_time_mean")) for n in GRID_SIZES]
             kw = {"color": color, "ls": ls, "marker": marker, "label": f"{g}, {label}",
                   "mfc": "none" if ls == "--" else color}
             ax_s.plot(x, [100 * s for s in succ], **kw)
             ax_t.plot(x, time, **kw)
-    bound = [_nan(stat(base[n], "planner", "dynamics", "lower_bound_mean")) for n in GRID_SIZES]
+    bound = [as_float(stat(base[n], "planner", "dynamics", "lower_bound_mean")) for n in GRID_SIZES]
     ax_t.plot(x, bound, color="grey", ls=":", marker=".", label="lower bound")
     ax_t.plot(x, [TABLE1[n][1] for n in GRID_SIZES], "k*", ms=10, ls="none",
               label="paper (simulated)")
@@ -100,10 +100,6 @@ def grid_size_figure(results: Path, out: Path, baselines: Baselines) -> list[Pat
     fig.legend(handles.values(), handles.keys(), loc="lower center", ncol=4, fontsize=7,
                frameon=False)
     return save_figure(fig, out / "grid_size")
-
-
-def _nan(v) -> float:
-    return math.nan if v is None else float(v)
 
 
 __all__ = ["MODES", "grid_size_figure", "learned_stat", "training_success"]

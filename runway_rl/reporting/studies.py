@@ -51,10 +51,15 @@ def mean_of(values) -> float:
     return sum(xs) / len(xs) if xs else math.nan
 
 
+def as_float(v) -> float:
+    """A number to plot: None (missing) becomes NaN, a gap in the line."""
+    return math.nan if v is None else float(v)
+
+
 def note(figure: str, why: str) -> None:
     """The one-line note of a figure that is not built."""
     print(f"skipped {figure}: {why}")
 
 
-__all__ = ["DELAY_STEPS", "GRID_SIZES", "SHAPES", "SWARMS", "delay_result", "delay_results",
+__all__ = ["DELAY_STEPS", "GRID_SIZES", "SHAPES", "SWARMS", "as_float", "delay_result", "delay_results",
            "mean_of", "note", "result_runs"]

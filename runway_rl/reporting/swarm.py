@@ -24,7 +24,7 @@ from runway_rl.reporting.baselines import Baselines, stat
 from runway_rl.reporting.coverage_pattern import flight_metrics, is_degenerate_sweep
 from runway_rl.reporting.grid_size import learned_stat
 from runway_rl.reporting.save import save_figure
-from runway_rl.reporting.studies import SWARMS, note, result_runs
+from runway_rl.reporting.studies import SWARMS, as_float, note, result_runs
 from runway_rl.reporting.tables import num, write_table
 
 MODE = "dynamics"
@@ -57,9 +57,9 @@ def swarm_size_figure(results: Path, out: Path, baselines: Baselines) -> list[Pa
     for g, color in (("planner", "C1"), ("greedy", "C3")):
         ax_s.plot(qs, [_pct(stat(b, g, MODE, "success_rate")) for b in base], "s--",
                   color=color, label=g)
-        ax_t.plot(qs, [_nan(stat(b, g, MODE, "solve_time_mean")) for b in base], "s--",
+        ax_t.plot(qs, [as_float(stat(b, g, MODE, "solve_time_mean")) for b in base], "s--",
                   color=color, label=g)
-    ax_t.plot(qs, [_nan(stat(b, "planner", MODE, "lower_bound_mean")) for b in base], ".:",
+    ax_t.plot(qs, [as_float(stat(b, "planner", MODE, "lower_bound_mean")) for b in base], ".:",
               color="grey", label="lower bound")
     for ax, title in ((ax_s, "success rate (%)"), (ax_t, "solve time (s)")):
         ax.set_xticks(qs)
@@ -114,10 +114,6 @@ def swarm_pattern(results: Path, out: Path, n_worlds: int = 8) -> list[Path]:
         ax.legend(fontsize=6, loc="upper right", ncol=2)
     fig.tight_layout()
     return paths + save_figure(fig, out / "swarm_pattern")
-
-
-def _nan(v) -> float:
-    return math.nan if v is None else float(v)
 
 
 def _pct(v) -> float:
