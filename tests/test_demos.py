@@ -217,3 +217,29 @@ def test_dagger_stops_between_rounds_when_asked():
     hist = dagger_pretrain(actor, cfg, "greedy", rounds=10, worlds=8, fit_steps=5,
                            batch_size=32, seed=0, should_stop=should_stop)
     assert [h["round"] for h in hist] == [0, 1] and len(calls) == 3
+
+
+def test_dagger_round_pairs_sample_as_one_concatenated_dataset():
+    from runway_rl.demos.dagger import RoundPairs
+
+    g = torch.Generator().manual_seed(0)
+    chunks = [(torch.randn(n, 5, generator=g, dtype=torch.float64).float(),
+               torch.randn(n, 2, generator=g)) for n in (3, 1, 7)]
+    data = RoundPairs()
+    for o, a in chunks:
+        data.add(o, a)
+    assert len(data) == 11
+    idx = torch.tensor([10, 0, 3, 2, 4, 10, 9, 3])
+    obs, lab = data.take(idx)
+    assert torch.equal(obs, torch.cat([c[0] for c in chunks])[idx])
+    assert torch.equal(lab, torch.cat([c[1] for c in chunks])[idx])
+    # bf16 storage keeps exactly what bf16 autocast's first layer would see
+    half = RoundPairs(torch.bfloat16)
+    for o, a in chunks:
+        half.add(o, a)
+    obs16, lab16 = half.take(idx)
+    assert obs16.dtype == torch.float32 and torch.equal(lab16, lab)
+    assert torch.equal(obs16, obs.to(torch.bfloat16).float())
+    assert not torch.equal(obs16, obs)  # it did round
+    with pytest.raises(ValueError, match="3 observations but 2 labels"):
+        data.add(torch.zeros(3, 5), torch.zeros(2, 2))

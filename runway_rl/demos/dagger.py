@@ -78,6 +78,46 @@ def fly_round(actor, guidance: Guidance, env: RunwayInspectionEnv, beta: float,
     return torch.cat(obs), torch.cat(labels), float(solved.float().mean())
 
 
+class RoundPairs:
+    """DAgger's growing dataset: one (observations [n, O], labels [n, 2] m/s²) chunk per
+    round, sampled as if concatenated.
+
+    Chunks instead of one tensor re-concatenated every round: that doubled the peak memory
+    at each round (24x12 tiles, 2 quads: ~1 GB per round of float32 observations). TorchRL's
+    tensor storages need their capacity up front; a round's size is known only once
+    flown. obs_dtype: bfloat16 when the fit runs under bf16 autocast (its first layer
+    rounds the input to bf16 anyway, so the stored copy loses nothing the fit sees).
+    """
+
+    def __init__(self, obs_dtype: torch.dtype = torch.float32):
+        self.obs_dtype = obs_dtype
+        self.obs: list[torch.Tensor] = []
+        self.labels: list[torch.Tensor] = []
+        self.offsets = torch.zeros(1, dtype=torch.long)  # [C + 1] first index of each chunk
+
+    def __len__(self) -> int:
+        return int(self.offsets[-1])
+
+    def add(self, obs: torch.Tensor, labels: torch.Tensor) -> None:
+        if obs.shape[0] != labels.shape[0]:
+            raise ValueError(f"{obs.shape[0]} observations but {labels.shape[0]} labels")
+        self.obs.append(obs.to(self.obs_dtype))
+        self.labels.append(labels.float())
+        self.offsets = torch.cat([self.offsets, self.offsets[-1:] + obs.shape[0]])
+
+    def take(self, idx: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Rows idx [N] (global indices) -> (observations [N, O] float32, labels [N, 2])."""
+        chunk = torch.bucketize(idx, self.offsets[1:], right=True)
+        obs = torch.empty(idx.shape[0], self.obs[0].shape[1])
+        labels = torch.empty(idx.shape[0], self.labels[0].shape[1])
+        for c in chunk.unique().tolist():
+            rows = chunk == c
+            local = idx[rows] - self.offsets[c]
+            obs[rows] = self.obs[c][local].float()
+            labels[rows] = self.labels[c][local]
+        return obs, labels
+
+
 def cpu_has_bf16() -> bool:
     """Whether this CPU multiplies bfloat16 natively (AMX or AVX-512 BF16 in
     /proc/cpuinfo); elsewhere bf16 matmuls are emulated and slower than float32."""
@@ -116,7 +156,8 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
                                                        eta_min=0.1 * lr)
     gen = torch.Generator().manual_seed(seed)
     pilot = make_guidance(guidance, env_cfg, **guidance_kwargs)
-    data_obs, data_act, history = [], [], []
+    data = RoundPairs(torch.bfloat16 if use_bf16 else torch.float32)
+    history = []
     best = (-1.0, None)  # (flight success, weights) of the best actor flown alone
     t0 = time.perf_counter()
     for r in range(rounds + 1):
@@ -132,24 +173,23 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
             history.append({"round": r, "beta": beta, "flight_success": success,
                             "seconds": time.perf_counter() - t0})
             break
-        data_obs.append(o)
-        data_act.append(a)
-        obs, act = torch.cat(data_obs), torch.cat(data_act)
+        data.add(o, a)
+        del o, a
         for _ in range(fit_steps):
-            idx = torch.randint(0, obs.shape[0], (batch_size,), generator=gen)
+            x, y = data.take(torch.randint(0, len(data), (batch_size,), generator=gen))
             with torch.autocast("cpu", dtype=torch.bfloat16, enabled=use_bf16):
-                raw = mlp(obs[idx])
+                raw = mlp(x)
             pred = low + (high - low) * (torch.tanh(raw.float()) + 1) / 2
-            loss = (((pred - act[idx]) / half) ** 2).mean()
+            loss = (((pred - y) / half) ** 2).mean()
             optim.zero_grad(set_to_none=True)
             loss.backward()
             optim.step()
             sched.step()
-        history.append({"round": r, "beta": beta, "data": int(obs.shape[0]), "bf16": use_bf16,
+        history.append({"round": r, "beta": beta, "data": len(data), "bf16": use_bf16,
                         "loss": float(loss.detach()), "flight_success": success,
                         "seconds": time.perf_counter() - t0})
         log.info("DAgger round %d (beta %.1f): %d pairs, loss %.4f, round's flights %.0f %% "
-                 "solved, %.0f s", r, beta, obs.shape[0], history[-1]["loss"],
+                 "solved, %.0f s", r, beta, len(data), history[-1]["loss"],
                  100 * success, history[-1]["seconds"])
     if best[1] is not None:
         mlp.load_state_dict(best[1])
