@@ -1,5 +1,6 @@
 """Observation layout (paper eq. 5): own state, others in cyclic order, history, tiles."""
 
+import pytest
 import torch
 from tensordict import TensorDict
 
@@ -11,6 +12,7 @@ def test_cyclic_order():
     assert cyclic_others(3).tolist() == [[1, 2], [2, 0], [0, 1]]
     assert cyclic_others(1).shape == (1, 0)
     assert observation_size(2, 3, True, 32) == 46 and observation_size(2, 3, False, 32) == 40
+    assert observation_size(3, 3, True, 32, others_history=True) == 12 + 18 + 32
 
 
 def test_layout_for_three_quads():
@@ -62,3 +64,30 @@ def test_masked_tiles_read_as_done_and_history_switch():
     assert obs.shape == (2, 1, 4 + 32) and env.obs_dim == 36
     tiles = obs[:, 0, 4:].reshape(2, 8, 4)
     assert torch.equal(tiles == 1, ~env.mask.expand(2, 8, 4))
+
+
+def test_others_history_follows_the_own_in_cyclic_order():
+    """With others_history, quad i's history block holds the last D commands of quads
+    i, i+1, i+2 (mod 3), each oldest first, / a_max; the rest of the layout is unchanged."""
+    cfg = preset("indoor", n_agents=3, delay_steps=2, others_history=True)
+    env = RunwayInspectionEnv(cfg, batch_size=1, seed=0)
+    td = env.reset()
+    acts = [torch.tensor([[[1.0, -2.0], [0.5, 0.5], [-1.0, 0.0]]]),
+            torch.tensor([[[0.25, 2.0], [-1.5, 1.0], [2.0, -0.5]]])]
+    for a in acts:
+        td["agents", "action"] = a
+        td = env.step(td)["next"]
+    obs = td["agents", "observation"][0]
+    assert env.obs_dim == obs.shape[-1] == 12 + 3 * 4 + 32
+    own = torch.stack([acts[0][0], acts[1][0]], dim=1) / cfg.accel_max  # [Q, D, 2]
+    for i, order in enumerate([[0, 1, 2], [1, 2, 0], [2, 0, 1]]):
+        assert torch.equal(obs[i, 12:24], own[order].flatten()), i
+    plain = RunwayInspectionEnv(cfg.replace(others_history=False), batch_size=1, seed=0)
+    td2 = plain.reset()
+    for a in acts:
+        td2["agents", "action"] = a
+        td2 = plain.step(td2)["next"]
+    ref = td2["agents", "observation"][0]
+    assert torch.equal(obs[:, :16], ref[:, :16]) and torch.equal(obs[:, 24:], ref[:, 16:])
+    with pytest.raises(ValueError, match="others_history needs action_history"):
+        preset("indoor", n_agents=2, action_history=False, others_history=True)

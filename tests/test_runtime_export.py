@@ -84,3 +84,18 @@ def test_export_cli_writes_and_checks(tmp_path):
         bad = compose("export", overrides=[f"run={POLICY}", "format=tflite"])
         with pytest.raises(ValueError, match="format must be one of"):
             export_cli.run(bad)
+
+
+def test_onnx_policy_function_is_the_onnx_actor(exported):
+    from tensordict import TensorDict
+
+    from runway_rl.runtime.observation_policy import OnnxPolicyFunction, observation_policy
+
+    _, cfg, path = exported
+    onnx_actor = OnnxActor(path)
+    fn = observation_policy(onnx_actor)
+    assert isinstance(fn, OnnxPolicyFunction)
+    obs = sample_observations(cfg, 6, seed=1).view(3, 2, -1)
+    td = TensorDict({"agents": TensorDict({"observation": obs}, batch_size=[3, 2])},
+                    batch_size=[3])
+    assert torch.equal(fn(obs), onnx_actor(td).get(("agents", "action")))

@@ -15,6 +15,7 @@ from runway_rl.runtime.tiles import TileMap
     ("outdoor", 2, {}),
     ("indoor", 3, {}),
     ("indoor", 3, {"action_history": False}),
+    ("indoor", 3, {"others_history": True}),
     ("indoor", 2, {"delay_steps": 0, "shape": "L"}),
 ])
 def test_rebuilt_from_positions_equals_the_env_output(name, q, changes):
@@ -49,3 +50,28 @@ def test_rebuilt_from_positions_equals_the_env_output(name, q, changes):
         td.set(("agents", "action"), cmd.unsqueeze(0))
         td = env.step(td).get("next")
     assert tiles.n_left < env.n_tiles  # something was inspected along the way
+
+
+def test_a_trained_policy_runs_as_a_tensor_function_of_the_observation():
+    """The loop's fast path: the actor's MLP and bounds called on the observation give the
+    actor module's actions (same float32 ops); a classical guidance keeps the TensorDict."""
+    from runtime_support import POLICY
+
+    from runway_rl.guidance import make_guidance
+    from runway_rl.runtime.observation_policy import TorchPolicyFunction, observation_policy
+    from runway_rl.training.artifacts import load_policy
+
+    actor, cfg = load_policy(POLICY)
+    fn = observation_policy(actor)
+    assert isinstance(fn, TorchPolicyFunction)
+    env = RunwayInspectionEnv(cfg, batch_size=1, seed=3)
+    obs = torch.rand(1, cfg.n_agents, env.obs_dim, generator=torch.Generator().manual_seed(0),
+                     dtype=torch.float64).float() * 2 - 1
+    td = TensorDict({"agents": TensorDict({"observation": obs}, batch_size=[1, cfg.n_agents])},
+                    batch_size=[1])
+    with torch.inference_mode():
+        fast, slow = fn(obs), actor(td).get(("agents", "action"))
+    assert fast.shape == (1, cfg.n_agents, 2)
+    assert (fast - slow).abs().max() <= 1e-6 * cfg.accel_max
+    assert bool((slow.abs() > 0.05 * cfg.accel_max).any())  # not a trivial zero output
+    assert observation_policy(make_guidance("planner", cfg)) is None

@@ -36,6 +36,7 @@ class RunwayConfig:
     vel_max: float = 4.0  # m/s, per axis
     delay_steps: int = 3  # D: the applied acceleration is the one commanded D steps earlier
     action_history: bool = True  # append own last D commands to the observation
+    others_history: bool = False  # and the other quads' (needs action_history; see observation)
     dynamics: str = "kinematics"  # "kinematics" (ideal) | "dynamics" (point mass + I-controller)
     mass: float = 0.5  # kg
     k_i: float = 0.5  # integral gain of the acceleration controller (diag)
@@ -80,8 +81,10 @@ class RunwayConfig:
         need(number(self.proximity_c2) and self.proximity_c2 > 0, "proximity_c2", "must be > 0")
         need(number(self.failure_prob) and 0.0 <= self.failure_prob <= 1.0, "failure_prob",
              "must lie in [0, 1]")
-        for name in ("action_history", "zero_overspeed_command"):
+        for name in ("action_history", "others_history", "zero_overspeed_command"):
             need(isinstance(getattr(self, name), bool), name, "must be a bool")
+        need(self.action_history or not self.others_history, "others_history",
+             "needs action_history=true (the others' commands follow the own ones)")
         self.tile_mask()  # validates `shape`
 
     # ----------------------------------------------------------------- geometry

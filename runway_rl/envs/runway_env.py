@@ -80,7 +80,7 @@ class RunwayInspectionEnv(EnvBase):
         # positions are scaled by the larger of the start box and the park point
         self.p_scale = torch.maximum(self.init_half_extent, self.park.abs())
         self.obs_dim = observation_size(q, cfg.delay_steps, cfg.action_history,
-                                        cfg.tiles_long * cfg.tiles_wide)
+                                        cfg.tiles_long * cfg.tiles_wide, cfg.others_history)
         self._bq = torch.Size([b, q])
         self._n_cells = cfg.tiles_long * cfg.tiles_wide
         self._make_specs(b, q)
@@ -261,7 +261,7 @@ class RunwayInspectionEnv(EnvBase):
         if rows is None:
             s.inspected = s.tiles.bool().view(b, *shape)
             obs = build_observation(s.pos, s.vel, hist, torch.mul(s.tiles, 2).sub_(1),
-                                    self.p_scale, c.vel_max, c.accel_max)
+                                    self.p_scale, c.vel_max, c.accel_max, c.others_history)
         else:
             tiles = s.tiles[rows]  # [n, S_L·S_W] 0/1
             s.inspected = s.inspected.index_put((rows,), tiles.bool().view(-1, *shape))
@@ -269,7 +269,7 @@ class RunwayInspectionEnv(EnvBase):
             obs[rows] = build_observation(s.pos[rows], s.vel[rows],
                                           None if hist is None else hist[rows],
                                           tiles.mul_(2).sub_(1), self.p_scale, c.vel_max,
-                                          c.accel_max)
+                                          c.accel_max, c.others_history)
         # fresh tensors, never the state itself: consumers (TorchRL's partial-reset merge,
         # collectors) may write into the returned data
         agents = {"observation": obs, "position": s.pos.clone(), "velocity": s.vel.clone(),

@@ -35,6 +35,7 @@ from runway_rl.envs.config import RunwayConfig
 from runway_rl.runtime.fleet_state import FAILED, FleetState
 from runway_rl.runtime.flight_log import FlightLog
 from runway_rl.runtime.observation import ObservationBuilder
+from runway_rl.runtime.observation_policy import observation_policy
 from runway_rl.runtime.tiles import TileMap
 from runway_rl.runtime.transport import TYPE_MASK_ACCEL, TYPE_MASK_HOLD, GroundLink, Setpoint
 
@@ -76,7 +77,9 @@ class GuidanceLoop:
         from runway_rl.guidance.base import Guidance
 
         self._pure = not isinstance(guidance, Guidance)
-        self._last_td = None
+        self._last_input = None
+        # a trained policy reads the observation alone: its tensor function, no TensorDict
+        self._act = observation_policy(guidance)
         self.addresses = addresses
         self.obs = ObservationBuilder(env_cfg)
         self.tiles = TileMap(self.obs.env)
@@ -106,9 +109,12 @@ class GuidanceLoop:
         a sleep, other processes have evicted them: 2-5x slower on a shared VM)."""
         with torch.inference_mode():
             self.tiles.warm(self.prev_pos)
-            if self._pure and self._last_td is not None:
+            if self._pure and self._last_input is not None:
+                if self._act is not None:
+                    self._act(self._last_input)
+                    return
                 with self._deterministic:
-                    self.guidance(self._last_td)
+                    self.guidance(self._last_input)
 
     def _warm_up(self) -> None:
         """One decision on a dummy world (first calls are slow), then the guidance's state
@@ -119,6 +125,8 @@ class GuidanceLoop:
                                 torch.ones(q, dtype=torch.bool), self.history, self.tiles.tiles,
                                 0, self.failure_step)
             self.guidance(td)
+            if self._act is not None:
+                self._act(td.get(("agents", "observation")))
         if hasattr(self.guidance, "reset"):
             self.guidance.reset()
 
@@ -172,8 +180,13 @@ class GuidanceLoop:
             if self.step > 0:
                 working = [a and b for a, b in zip(alive_l, self.prev_alive, strict=True)]
                 new_tiles = self.tiles.mark(self.prev_pos, pos, working)
-            td = self.obs.build(pos, vel, alive, self.history, self.tiles.tiles, self.step,
-                                self.failure_step, self.tiles.done)
+            if self._act is not None:  # a trained policy: the observation alone
+                inp, pos_o, vel_o = self.obs.observation(pos, vel, alive, self.history,
+                                                         self.tiles.tiles)
+            else:  # the guidance's TensorDict, as the env writes it
+                inp = self.obs.build(pos, vel, alive, self.history, self.tiles.tiles,
+                                     self.step, self.failure_step, self.tiles.done)
+                pos_o, vel_o = inp.get(("agents", "position")), inp.get(("agents", "velocity"))
             t_obs = time.perf_counter()
             if self.tiles.done:
                 self.solve_time = self.step * self.dt
@@ -185,10 +198,13 @@ class GuidanceLoop:
             t_pol = t_obs
             if not self.finished:
                 if self._pure:
-                    self._last_td = td
-                with self._deterministic:
-                    out = self.guidance(td)
-                cmd = self._clip(out.get(ACTION).reshape(q, 2))
+                    self._last_input = inp
+                if self._act is not None:
+                    out = self._act(inp)
+                else:
+                    with self._deterministic:
+                        out = self.guidance(inp).get(ACTION)
+                cmd = self._clip(out.reshape(q, 2))
                 t_pol = time.perf_counter()
                 sent = self._send(cmd.tolist(), alive_l, now)
                 self._push_history(cmd)
@@ -199,7 +215,7 @@ class GuidanceLoop:
         latency, cpu = t_end - t0, time.thread_time() - c0
         if cmd is not None:
             self.latencies.append(latency)
-        rec = self._record(td, cmd, sent, new_tiles, len(received), bad0, latency, jitter,
+        rec = self._record(pos_o, vel_o, cmd, sent, new_tiles, len(received), bad0, latency, jitter,
                            (t_rx - t0, t_obs - t_rx, t_pol - t_obs, t_end - t_pol), cpu)
         if self.flight_log is not None:
             self.flight_log.tick(rec)
@@ -254,14 +270,13 @@ class GuidanceLoop:
         return sent
 
     # ------------------------------------------------------------------ record
-    def _record(self, td, cmd, sent, new_tiles, n_rx, bad0, latency, jitter, parts,
+    def _record(self, pos, vel, cmd, sent, new_tiles, n_rx, bad0, latency, jitter, parts,
                 cpu) -> dict:
         fleet, s_w = self.fleet, self.cfg.tiles_wide
         bad = {r: n - bad0.get(r, 0) for r, n in fleet.bad.items() if n - bad0.get(r, 0)}
         return {
             "k": self.step, "t": round(self.step * self.dt, 9),
-            "pos": td.get(("agents", "position"))[0].tolist(),
-            "vel": td.get(("agents", "velocity"))[0].tolist(),
+            "pos": pos[0].tolist(), "vel": vel[0].tolist(),
             "alive": [bool(a) for a in fleet.alive],
             "status": [qd.status + ("/back" if qd.back else "") for qd in fleet.quads],
             "cmd": None if cmd is None else cmd.tolist(),

@@ -29,6 +29,21 @@ class ObservationBuilder:
         self.p_scale, self.park = env.p_scale, env.park
         self._bq, self._b1 = torch.Size([1, self.q]), torch.Size([1])
 
+    def observation(self, pos: torch.Tensor, vel: torch.Tensor, alive: torch.Tensor,
+                    history: torch.Tensor | None, tiles: torch.Tensor):
+        """The observation alone (what a trained policy reads): (("agents",
+        "observation") [1, Q, O], position [1, Q, 2] m, velocity [1, Q, 2] m/s), failed quads
+        parked. Arguments as ``build``'s."""
+        c, q = self.cfg, self.q
+        pos, vel = pos.view(1, q, 2), vel.view(1, q, 2)
+        if not bool(alive.all()):
+            a = alive.view(1, q, 1)
+            pos, vel = torch.where(a, pos, self.park), torch.where(a, vel, 0.0)
+        hist = history.unsqueeze(0) if c.action_history and history is not None else None
+        obs = build_observation(pos, vel, hist, tiles * 2 - 1, self.p_scale, c.vel_max,
+                                c.accel_max, c.others_history)
+        return obs, pos, vel
+
     def build(self, pos: torch.Tensor, vel: torch.Tensor, alive: torch.Tensor,
               history: torch.Tensor | None, tiles: torch.Tensor, step: int,
               failure_step, all_done: bool | None = None) -> TensorDict:
@@ -38,12 +53,7 @@ class ObservationBuilder:
         every tile is inspected, if the caller knows (else summed from tiles)."""
         c, q = self.cfg, self.q
         a = alive.view(1, q, 1)
-        pos, vel = pos.view(1, q, 2), vel.view(1, q, 2)
-        if not bool(alive.all()):
-            pos, vel = torch.where(a, pos, self.park), torch.where(a, vel, 0.0)
-        hist = history.unsqueeze(0) if c.action_history and history is not None else None
-        obs = build_observation(pos, vel, hist, tiles * 2 - 1, self.p_scale, c.vel_max,
-                                c.accel_max)
+        obs, pos, vel = self.observation(pos, vel, alive, history, tiles)
         done = bool(tiles.sum() >= tiles.shape[1]) if all_done is None else all_done
         trunc = step >= c.max_steps and not done
         terminated, truncated = torch.tensor([[done]]), torch.tensor([[trunc]])

@@ -1,0 +1,58 @@
+"""A trained policy as a plain tensor function of the observation: the ground station's
+fast path.
+
+Through TensorDict a trained actor costs the tick about as much again as its MLP (module
+dispatch, key lookups, the TensorDict the guidance would read: ~0.3 ms of a 1.2 ms tick at
+B = 1, two quads); a trained policy reads the observation alone, so the loop builds only
+that and calls ``policy(obs)``: obs [1, Q, O] -> action [1, Q, 2] m/s². The classical
+guidances read the whole TensorDict and keep that path.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from runway_rl.d4pg.networks import policy_parts
+
+
+class TorchPolicyFunction:
+    """An actor of ``make_actor`` as a = low + (high − low)·(tanh(MLP(obs)) + 1) / 2 (the
+    actor's own MLP and bounds, so the same numbers as the TensorDict path)."""
+
+    def __init__(self, actor):
+        self.mlp, self.low, self.high = policy_parts(actor)
+        self.mlp.eval()
+
+    def __call__(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.low + (self.high - self.low) * (torch.tanh(self.mlp(obs)) + 1) / 2
+
+
+class OnnxPolicyFunction:
+    """An ``OnnxActor``'s session on the observation: [1, Q, O] -> [1, Q, A]."""
+
+    def __init__(self, onnx_actor):
+        self.actor = onnx_actor
+
+    def __call__(self, obs: torch.Tensor) -> torch.Tensor:
+        lead = obs.shape[:-1]
+        act = self.actor.act(obs.reshape(-1, obs.shape[-1]))
+        return act.view(*lead, act.shape[-1])
+
+
+def observation_policy(guidance):
+    """The tensor function of ``guidance`` if it is a trained policy (torch actor of
+    ``make_actor`` or ``OnnxActor``), else None (a classical guidance: TensorDict path)."""
+    from runway_rl.guidance.base import Guidance
+    from runway_rl.runtime.onnx_actor import OnnxActor  # onnxruntime itself loads lazily
+
+    if isinstance(guidance, Guidance):
+        return None
+    if isinstance(guidance, OnnxActor):
+        return OnnxPolicyFunction(guidance)
+    try:
+        return TorchPolicyFunction(guidance)
+    except ValueError:
+        return None  # some other TensorDict module: use it as it is
+
+
+__all__ = ["OnnxPolicyFunction", "TorchPolicyFunction", "observation_policy"]
