@@ -35,7 +35,7 @@ def summary(cfg) -> tuple:
 
 
 @pytest.mark.parametrize(("sweep", "names"), [
-    ("grid_size", list(GRID_SIZES)),
+    ("grid_size", [n for n in GRID_SIZES if n != "outdoor2q"]),  # 8x4 is trained on its own
     ("swarm_size", [n for q, (n, *_) in SWARMS.items() if q > 2]),
     ("shapes", list(SHAPES)),
 ])
