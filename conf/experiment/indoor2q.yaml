@@ -5,5 +5,9 @@ defaults:
 name: indoor2q
 env:
   n_agents: 2
+  # Each quad also observes the other's last D commands: indoors 0.6 s of pending commands
+  # move a quad about a tile, and the planner's split of the area (what DAgger imitates)
+  # depends on where both quads will be. Measured: 12.6 s against 15.0 s without (RESULTS).
+  others_history: true
 trainer:
   max_updates: 15000   # after pre-training (paper recipe: 150000)

@@ -11,6 +11,7 @@ env:
   vel_max: 4.0
   delay_steps: 3
   action_history: true
+  others_history: true
   dynamics: kinematics
   mass: 0.5
   k_i: 0.5
@@ -94,7 +95,7 @@ eval:
   curve_seed: 777
   select: best
 trainer:
-  max_updates: 15000
+  max_updates: 5000
   updates_per_frame: 0.03125
   checkpoint_every: 5000
   learner_threads: 1
@@ -125,4 +126,4 @@ name: indoor2q
 seed: 0
 device: auto
 resume: null
-export: results/indoor2q
+export: null
