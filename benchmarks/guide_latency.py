@@ -49,6 +49,8 @@ def parse() -> argparse.Namespace:
     p.add_argument("--lockstep", action="store_true",
                    help="ticks back to back on a manual clock (no sleep between ticks: the "
                         "tick's cost with warm caches; no jitter)")
+    p.add_argument("--run", default="results/outdoor2q",
+                   help="trained 2-quad policy to fly (run or results dir)")
     p.add_argument("--out", type=Path, default=None, help="write the JSON record here")
     return p.parse_args()
 
@@ -95,7 +97,7 @@ class VehicleClock:
         self.clock.spin_until(t)
 
 
-def actor_for(q: int, policy: str):
+def actor_for(q: int, policy: str, run: str = "results/outdoor2q"):
     import torch
 
     from runway_rl.d4pg import make_actor
@@ -103,8 +105,9 @@ def actor_for(q: int, policy: str):
     from runway_rl.training.artifacts import load_policy
 
     if q == 2:
-        actor, cfg = load_policy("results/outdoor2q")
-        label = "trained results/outdoor2q"
+        actor, cfg = load_policy(run)
+        hidden = [m.out_features for m in actor.modules() if isinstance(m, torch.nn.Linear)][:-1]
+        label = f"trained {run} ({'-'.join(map(str, hidden))})"
     else:
         cfg = preset("swarm12") if q == 12 else preset("outdoor", n_agents=q)
         env = RunwayInspectionEnv(cfg, batch_size=1)
@@ -126,7 +129,7 @@ def pct(xs, p):
 
 
 def measure(q: int, policy: str, transport: str, ticks: int, time_scale: float,
-            prewarm_ms: float, lockstep: bool = False) -> dict:
+            prewarm_ms: float, lockstep: bool = False, run: str = "results/outdoor2q") -> dict:
     from runway_rl.evaluation.initial_conditions import initial_positions
     from runway_rl.runtime.clock import ManualClock, RealClock
     from runway_rl.runtime.lockstep import fly_lockstep
@@ -134,7 +137,7 @@ def measure(q: int, policy: str, transport: str, ticks: int, time_scale: float,
     from runway_rl.runtime.sim_vehicles import SimVehicles
     from runway_rl.runtime.transport import make_ground_link
 
-    actor, cfg, label = actor_for(q, policy)
+    actor, cfg, label = actor_for(q, policy, run)
     lat, cpu, jit, parts, world, overruns = [], [], [], [], 0, 0
     while len(lat) < ticks:
         clock = ManualClock() if lockstep else VehicleClock(RealClock(time_scale))
@@ -210,7 +213,7 @@ def main() -> None:
                if w == warms[0] or tr == args.transports[0]]
     for q, policy, transport, warm in configs:
         r = measure(q, policy, transport, args.ticks, args.time_scale, warm or 0.0,
-                    args.lockstep)
+                    args.lockstep, args.run)
         rows.append(r)
         la, cp, pa = r["latency_ms"], r["cpu_ms"], r["parts_p50_ms"]
         ji = r["jitter_ms"] or {"p50": float("nan"), "p99": float("nan")}
