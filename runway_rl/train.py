@@ -26,7 +26,7 @@ from runway_rl.d4pg import annealed_beta
 from runway_rl.evaluation.harness import evaluate
 from runway_rl.training import artifacts, schema  # noqa: F401  (schema registers base_train)
 from runway_rl.training.best_policy import BestPolicy
-from runway_rl.training.build import Run, build_run
+from runway_rl.training.build import Run, build_run, demonstrator_kwargs
 from runway_rl.training.collector import (
     dead_workers,
     default_workers,
@@ -247,7 +247,7 @@ def pretrain(run: Run, stop: GracefulStop, bar) -> bool:
     if d.dagger_rounds:
         from runway_rl.demos.dagger import dagger_pretrain
 
-        kwargs = {"replan": d.replan} if d.guidance == "planner" else {}
+        kwargs = demonstrator_kwargs(d)
         run.state.pretraining = dagger_pretrain(
             run.actor, run.env_cfg, d.guidance, rounds=d.dagger_rounds, worlds=d.dagger_worlds,
             fit_steps=d.dagger_fit_steps, batch_size=d.dagger_batch, lr=d.dagger_lr,

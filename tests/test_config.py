@@ -105,12 +105,19 @@ def test_presets_follow_the_paper():
     ("device=tpu", "device"),
     ("eval.select=last", "eval.select"),
     ("algo.v_max=-1.0", "algo.v_max"),
+    ("demos.margin=0.5", "demos.margin must lie in [0, 0.5)"),
 ])
 def test_bad_values_fail_naming_the_key(override, key):
     cfg = _compose(override)
     with pytest.raises(ConfigError) as err:
         validate_config(cfg)
     assert str(err.value).startswith(key)
+
+
+def test_others_history_needs_the_own_history():
+    with pytest.raises(ConfigError) as err:
+        validate_config(_compose("env.others_history=true", "env.action_history=false"))
+    assert str(err.value).startswith("env.others_history needs action_history=true")
 
 
 def test_algo_d4pg_is_the_paper_and_the_others_change_what_results_measured():

@@ -99,6 +99,12 @@ def make_replay(cfg: DictConfig, run_dir: Path, resume: bool):
                               clear_scratch=resume)  # a killed run's scratch is stale
 
 
+def demonstrator_kwargs(d) -> dict:
+    """Constructor arguments of the demonstrating guidance from the ``demos`` group (the
+    planner's replanning mode and turn margin; none for the others)."""
+    return {"replan": d.replan, "margin": d.margin} if d.guidance == "planner" else {}
+
+
 def make_demos(cfg: DictConfig, env_cfg: RunwayConfig, builder: TransitionBuilder,
                size: int | None = None):
     """The demonstrations' buffer (None with ``demos.guidance=null``): flown now, or,
@@ -109,10 +115,9 @@ def make_demos(cfg: DictConfig, env_cfg: RunwayConfig, builder: TransitionBuilde
         return None  # no demonstrator, or nothing draws from its flights
     if size is not None:
         return make_demo_buffer(None, cfg.algo.batch_size, capacity=size)
-    kwargs = {"replan": d.replan} if d.guidance == "planner" else {}
     trans = demonstration_transitions(env_cfg, d.guidance, worlds=d.worlds, steps=d.steps,
                                       seed=d.seed + cfg.seed, builder=builder,
-                                      noise=d.noise, **kwargs)
+                                      noise=d.noise, **demonstrator_kwargs(d))
     log.info("demonstrations: %s flew %d worlds x %d steps -> %d transitions",
              d.guidance, d.worlds, d.steps, trans.numel())
     return make_demo_buffer(trans, cfg.algo.batch_size)

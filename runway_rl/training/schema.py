@@ -55,6 +55,7 @@ class DemosConfig:
 
     guidance: str | None = None  # None: no demonstrations; planner | greedy | zigzag
     replan: str = "step"  # planner only: "step" (receding horizon) | "event"
+    margin: float = 0.1  # planner only: fraction of a tile its turns go past the extreme tiles
     worlds: int = 256  # B worlds flown in parallel
     steps: int = 600  # world-steps per world (episodes restart as they finish)
     noise: float = 0.0  # Gaussian noise on the demonstrator's commands, std / a_max

@@ -121,6 +121,7 @@ def validate_demos(cfg: DictConfig) -> None:
     _need(d.guidance in GUIDANCES, "demos.guidance", f"must be null or one of "
           f"{sorted(GUIDANCES)}", d.guidance)
     _need(d.replan in ("step", "event"), "demos.replan", "must be 'step' or 'event'", d.replan)
+    _need(0.0 <= d.margin < 0.5, "demos.margin", "must lie in [0, 0.5)", d.margin)
     _need(d.worlds >= 1, "demos.worlds", "must be >= 1", d.worlds)
     _need(d.steps >= 1, "demos.steps", "must be >= 1", d.steps)
     _need(d.noise >= 0, "demos.noise", "must be >= 0", d.noise)
