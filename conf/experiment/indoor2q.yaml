@@ -9,5 +9,7 @@ env:
   # move a quad about a tile, and the planner's split of the area (what DAgger imitates)
   # depends on where both quads will be. Measured: 12.6 s against 15.0 s without (RESULTS).
   others_history: true
+demos:
+  margin: 0.1   # the DAgger teacher's turn margin: 0.1 is best for two quads indoors
 trainer:
   max_updates: 15000   # after pre-training (paper recipe: 150000)

@@ -3,5 +3,7 @@
 defaults:
   - override /env: outdoor
 name: outdoor1q
+demos:
+  margin: 0.2   # the DAgger teacher's turn margin: 0.2 is best outdoors (RESULTS, session 6)
 trainer:
   max_updates: 20000   # after pre-training (paper recipe: 200000)

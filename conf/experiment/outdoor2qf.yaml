@@ -8,5 +8,7 @@ name: outdoor2qf
 env:
   n_agents: 2
   failure_prob: 0.0
+demos:
+  margin: 0.2   # the DAgger teacher's turn margin: 0.2 is best outdoors (RESULTS, session 6)
 trainer:
   max_updates: 30000   # after pre-training (paper recipe: 300000)
