@@ -11,6 +11,7 @@ env:
   vel_max: 5.0
   delay_steps: 3
   action_history: true
+  others_history: false
   dynamics: kinematics
   mass: 0.5
   k_i: 0.5
@@ -94,7 +95,7 @@ eval:
   curve_seed: 777
   select: best
 trainer:
-  max_updates: 30000
+  max_updates: 5000
   updates_per_frame: 0.03125
   checkpoint_every: 5000
   learner_threads: 1
@@ -103,6 +104,7 @@ trainer:
 demos:
   guidance: planner
   replan: step
+  margin: 0.2
   worlds: 256
   steps: 600
   noise: 0.0
@@ -125,4 +127,4 @@ name: outdoor2qf
 seed: 0
 device: auto
 resume: null
-export: results/outdoor2qf
+export: null
