@@ -249,3 +249,23 @@ def test_swarm_pattern_from_a_trained_policy(tiny_run, tmp_path):
     assert [(r["result"], r["guidance"], r["quads"]) for r in rows] == [
         ("swarm3", "learned", "2"), ("swarm3", "planner", "2")]
     assert all(0.0 <= float(r["column share"]) <= 1.0 for r in rows)
+
+
+def test_training_success_starts_after_pretraining(tmp_path):
+    """The grid figure's 'end of training' point: the smoothed curve from the evaluation
+    after DAgger (the untrained actor's row before it is not part of a 4-point curve);
+    a curve without pre-training is smoothed from its first row."""
+    from runway_rl.reporting.grid_size import training_success
+
+    def run(name, rows):
+        d = tmp_path / name
+        d.mkdir()
+        lines = ["updates,wall_s,success_rate"] + [f"{u},{w},{s}" for u, w, s in rows]
+        (d / "learning_curve.csv").write_text("\n".join(lines) + "\n")
+        return d
+
+    dagger = run("dagger", [(0, 0.0, 0.0), (0, 400.0, 0.98), (2000, 480.0, 0.98),
+                            (4000, 540.0, 0.98)])
+    plain = run("plain", [(0, 0.0, 0.0), (2000, 100.0, 0.5)])
+    assert training_success([dagger]) == pytest.approx(0.98, abs=1e-9)
+    assert training_success([plain]) == pytest.approx(0.05, abs=1e-9)  # 0.9·0 + 0.1·0.5

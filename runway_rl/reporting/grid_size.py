@@ -41,12 +41,15 @@ def learned_stat(runs: list[Path], mode: str, key: str) -> float:
 
 def training_success(runs: list[Path], weight: float = 0.9) -> float:
     """Success rate (0..1) at the end of training: the learning curve's last point,
-    smoothed as the paper's curves (mean over the runs); NaN without a curve."""
+    smoothed as the paper's curves (mean over the runs), from the evaluation after any
+    pre-training on (the curve's last row at 0 updates: the untrained actor's row before
+    DAgger would otherwise weigh on a curve of a few points); NaN without a curve."""
     last = []
     for r in runs:
         f = r / "learning_curve.csv"
         rows = read_curve(f) if f.is_file() else []
-        ys = [row.get("success_rate") for row in rows]
+        start = max((i for i, row in enumerate(rows) if not row.get("updates")), default=0)
+        ys = [row.get("success_rate") for row in rows[start:]]
         if any(y is not None for y in ys):
             last.append(float(ema([math.nan if y is None else y for y in ys], weight)[-1]))
     return mean_of(last)
