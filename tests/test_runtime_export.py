@@ -89,12 +89,12 @@ def test_export_cli_writes_and_checks(tmp_path):
 def test_onnx_policy_function_is_the_onnx_actor(exported):
     from tensordict import TensorDict
 
-    from runway_rl.runtime.observation_policy import OnnxPolicyFunction, observation_policy
+    from runway_rl.runtime.observation_policy import observation_policy
 
     _, cfg, path = exported
     onnx_actor = OnnxActor(path)
     fn = observation_policy(onnx_actor)
-    assert isinstance(fn, OnnxPolicyFunction)
+    assert fn == onnx_actor.act  # the session itself, no wrapper
     obs = sample_observations(cfg, 6, seed=1).view(3, 2, -1)
     td = TensorDict({"agents": TensorDict({"observation": obs}, batch_size=[3, 2])},
                     batch_size=[3])

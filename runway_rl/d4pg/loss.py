@@ -38,7 +38,13 @@ from tensordict.nn import TensorDictModule
 from tensordict.utils import NestedKey
 from torchrl.objectives import LossModule
 
-from runway_rl.d4pg.networks import ACTION_KEY, LOGITS_KEY, ActionJoinCritic, policy_parts
+from runway_rl.d4pg.networks import (
+    ACTION_KEY,
+    LOGITS_KEY,
+    ActionJoinCritic,
+    policy_parts,
+    squash,
+)
 from runway_rl.d4pg.projection import project_categorical
 
 
@@ -148,7 +154,7 @@ class D4PGLoss(LossModule):
     def act(self, obs: torch.Tensor, target: bool = False) -> torch.Tensor:
         """Action [N, A] of the online (or target) actor for observations [N, O]."""
         mlp, low, high = self.target_nets()[:3] if target else policy_parts(self.actor_network)
-        return low + (high - low) * (torch.tanh(mlp(obs)) + 1) / 2
+        return squash(mlp(obs), low, high)
 
     def load_state_dict(self, *args, **kwargs):
         self.__dict__.pop("_cache_target_nets", None)
@@ -171,7 +177,7 @@ class D4PGLoss(LossModule):
         [N, 1] (bootstrap: 1 − terminated)."""
         with torch.no_grad():
             mlp, low, high, critic = self.target_nets()
-            na = low + (high - low) * (torch.tanh(mlp(next_obs)) + 1) / 2
+            na = squash(mlp(next_obs), low, high)
             if self.target_noise > 0:
                 half = (high - low) / 2
                 eps = (torch.randn_like(na) * self.target_noise).clamp(

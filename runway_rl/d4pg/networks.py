@@ -118,6 +118,11 @@ def policy_parts(actor: TensorDictSequential) -> tuple[nn.Module, torch.Tensor, 
     return actor[0].module, low, high
 
 
+def squash(raw: torch.Tensor, low: torch.Tensor, high: torch.Tensor) -> torch.Tensor:
+    """The actor's output layer: MLP output [..., A] -> low + (high − low)·(tanh + 1) / 2."""
+    return low + (high - low) * (torch.tanh(raw) + 1) / 2
+
+
 class ActionJoinCritic(nn.Module):
     """Critic body whose action joins at the last hidden layer (paper Appendix A).
 

@@ -146,7 +146,7 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
     if rounds < 0 or worlds < 1 or fit_steps < 1 or batch_size < 1 or not lr > 0:
         raise ValueError(f"DAgger needs rounds >= 0, worlds, fit_steps, batch_size >= 1 and "
                          f"lr > 0 (got {rounds}, {worlds}, {fit_steps}, {batch_size}, {lr})")
-    from runway_rl.d4pg.networks import policy_parts
+    from runway_rl.d4pg.networks import policy_parts, squash
 
     mlp, low, high = policy_parts(actor)
     half = (high - low) / 2
@@ -179,7 +179,7 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
             x, y = data.take(torch.randint(0, len(data), (batch_size,), generator=gen))
             with torch.autocast("cpu", dtype=torch.bfloat16, enabled=use_bf16):
                 raw = mlp(x)
-            pred = low + (high - low) * (torch.tanh(raw.float()) + 1) / 2
+            pred = squash(raw.float(), low, high)
             loss = (((pred - y) / half) ** 2).mean()
             optim.zero_grad(set_to_none=True)
             loss.backward()

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import torch
 
-from runway_rl.d4pg.networks import policy_parts
+from runway_rl.d4pg.networks import policy_parts, squash
 
 
 class TorchPolicyFunction:
@@ -24,35 +24,24 @@ class TorchPolicyFunction:
         self.mlp.eval()
 
     def __call__(self, obs: torch.Tensor) -> torch.Tensor:
-        return self.low + (self.high - self.low) * (torch.tanh(self.mlp(obs)) + 1) / 2
-
-
-class OnnxPolicyFunction:
-    """An ``OnnxActor``'s session on the observation: [1, Q, O] -> [1, Q, A]."""
-
-    def __init__(self, onnx_actor):
-        self.actor = onnx_actor
-
-    def __call__(self, obs: torch.Tensor) -> torch.Tensor:
-        lead = obs.shape[:-1]
-        act = self.actor.act(obs.reshape(-1, obs.shape[-1]))
-        return act.view(*lead, act.shape[-1])
+        return squash(self.mlp(obs), self.low, self.high)
 
 
 def observation_policy(guidance):
     """The tensor function of ``guidance`` if it is a trained policy (torch actor of
-    ``make_actor`` or ``OnnxActor``), else None (a classical guidance: TensorDict path)."""
+    ``make_actor``, or an ``OnnxActor``'s ``act``), else None (a classical guidance:
+    TensorDict path)."""
     from runway_rl.guidance.base import Guidance
     from runway_rl.runtime.onnx_actor import OnnxActor  # onnxruntime itself loads lazily
 
     if isinstance(guidance, Guidance):
         return None
     if isinstance(guidance, OnnxActor):
-        return OnnxPolicyFunction(guidance)
+        return guidance.act
     try:
         return TorchPolicyFunction(guidance)
     except ValueError:
         return None  # some other TensorDict module: use it as it is
 
 
-__all__ = ["OnnxPolicyFunction", "TorchPolicyFunction", "observation_policy"]
+__all__ = ["TorchPolicyFunction", "observation_policy"]

@@ -93,15 +93,13 @@ class OnnxActor(TensorDictModuleBase):
         self.obs_dim = int(self.session.get_inputs()[0].shape[1])
 
     def act(self, obs: torch.Tensor) -> torch.Tensor:
-        """obs [N, O] -> action [N, A] (float32)."""
-        x = obs.detach().to(torch.float32).contiguous().numpy()
-        return torch.from_numpy(self.session.run(None, {"observation": x})[0])
+        """obs [..., O] -> action [..., A] (float32)."""
+        x = obs.detach().to(torch.float32).reshape(-1, obs.shape[-1]).contiguous().numpy()
+        act = torch.from_numpy(self.session.run(None, {"observation": x})[0])
+        return act.view(*obs.shape[:-1], act.shape[-1])
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
-        obs = td.get(OBS)
-        lead = obs.shape[:-1]
-        act = self.act(obs.reshape(-1, obs.shape[-1]))
-        td.set(ACTION, act.view(*lead, act.shape[-1]))
+        td.set(ACTION, self.act(td.get(OBS)))
         return td
 
 
