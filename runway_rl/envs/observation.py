@@ -12,7 +12,7 @@ Why the others' commands: with a command delay, where a quad will be over the ne
 depends on the commands already sent to it. The coverage planner's split of the area reads
 every quad's predicted state; without the others' pending commands in its observation a
 quad cannot tell which split the planner chose (indoor 2Q, D = 3: zeroing the others'
-delay lines changes the planner's command by a mean squared 0.31·a_max², as much as the
+delay lines changes the planner's command by a mean squared 0.31–0.42·a_max², as much as the
 imitation error that stays; one quad: 0.04). The ground station sends every command, so
 it knows them.
 """
