@@ -18,7 +18,10 @@ resume: null
 export: null        # e.g. export=results/indoor1q: copy policy, config, eval.json, curve there
 
 trainer:
-  max_updates: 10000          # D4PG updates after the pre-training (paper recipe: 100000)
+  # D4PG updates after the pre-training (paper recipe: 100000). 5000 = algo.actor_warmup: the
+  # critic learns the DAgger actor's value and the actor is exported as DAgger left it
+  # (fine-tuning past it never improved it: RESULTS, "Training recipe"); raise it to fine-tune.
+  max_updates: 5000
   updates_per_frame: 0.03125   # 1 update per 32 stored transitions
   checkpoint_every: 5000
   learner_threads: 1

@@ -2,7 +2,7 @@
 # Indoor facility, two quadrotors, no failures (paper Table 1 "indoor 2QN": 11 s in simulation)
 defaults:
   - override /env: indoor
-name: indoor2q
+name: indoor2q   # paper recipe (algo=d4pg demos=none): trainer.max_updates=150000
 env:
   n_agents: 2
   # Each quad also observes the other's last D commands: indoors 0.6 s of pending commands
@@ -11,5 +11,3 @@ env:
   others_history: true
 demos:
   margin: 0.1   # the DAgger teacher's turn margin: 0.1 is best for two quads indoors
-trainer:
-  max_updates: 15000   # after pre-training (paper recipe: 150000)

@@ -2,12 +2,10 @@
 # Outdoor runway, two quads, fault-tolerant: one fails in 50 % of episodes in the first 30 s (Table 1 "2Q": 44.7 s)
 defaults:
   - override /env: outdoor
-name: outdoor2q
+name: outdoor2q   # paper recipe (algo=d4pg demos=none): trainer.max_updates=300000
 env:
   n_agents: 2
   failure_prob: 0.5
   failure_window: 30.0
 demos:
   margin: 0.2   # the DAgger teacher's turn margin: 0.2 is best outdoors (RESULTS, session 6)
-trainer:
-  max_updates: 30000   # after pre-training (paper recipe: 300000)

@@ -4,11 +4,9 @@
 # eval.json of every 2-quad run adds "dynamics_failure_20s" (quad 0 fails at 20 s).
 defaults:
   - override /env: outdoor
-name: outdoor2qf
+name: outdoor2qf   # paper recipe (algo=d4pg demos=none): trainer.max_updates=300000
 env:
   n_agents: 2
   failure_prob: 0.0
 demos:
   margin: 0.2   # the DAgger teacher's turn margin: 0.2 is best outdoors (RESULTS, session 6)
-trainer:
-  max_updates: 30000   # after pre-training (paper recipe: 300000)

@@ -2,10 +2,8 @@
 # L-shaped area on the outdoor 8 x 4 grid, two fault-tolerant quads (paper "2Q L-shape": 25.6 s)
 defaults:
   - override /env: outdoor
-name: shape_l
+name: shape_l   # paper recipe (algo=d4pg demos=none): trainer.max_updates=300000
 env:
   n_agents: 2
   shape: L
   failure_prob: 0.5
-trainer:
-  max_updates: 30000   # after pre-training (paper recipe: 300000)

@@ -2,9 +2,7 @@
 # Swarm of 5 quads on the outdoor runway, no failures, c2 = 1.08 m (paper Sec. 4, swarms)
 defaults:
   - override /env: outdoor
-name: swarm5
+name: swarm5   # paper recipe (algo=d4pg demos=none): trainer.max_updates=300000
 env:
   n_agents: 5
   proximity_c2: 1.08
-trainer:
-  max_updates: 30000   # after pre-training (paper recipe: 300000)
