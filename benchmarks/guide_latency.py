@@ -14,8 +14,10 @@ the same architecture for the swarm12 task (latency does not depend on the weigh
 state limits are opened so that its wandering quads are not rejected). A mission that ends
 starts again on the next evaluation world (a world the policy does not finish runs on to
 ``--ticks``). ``--prewarm-ms`` compares the loop's cache warming before each tick (default
-2 ms) with a plain sleep (0), on the first transport. ``--time-scale 10`` (default) ticks at 50 Hz
-instead of 5 Hz: the same work per tick, ten times the samples per minute.
+10 ms) with a plain sleep (0), on the first transport. ``--time-scale 10`` (default) ticks at 50 Hz
+instead of 5 Hz: the same work per tick, ten times the samples per minute, but 18 ms of sleep
+between ticks instead of ~190 ms (colder caches at 5 Hz: ``--time-scale 1`` measures that; keep
+the prewarm below half a tick's wall time, so that the in-process vehicles step before it).
 
     OMP_NUM_THREADS=1 python benchmarks/guide_latency.py                     # prints a table
     OMP_NUM_THREADS=1 python benchmarks/guide_latency.py --out benchmarks/results/guide_latency.json
@@ -44,7 +46,7 @@ def parse() -> argparse.Namespace:
     p.add_argument("--time-scale", type=float, default=10.0)
     p.add_argument("--core", type=int, default=0, help="CPU core to pin to (-1: no pinning)")
     p.add_argument("--threads", type=int, default=1)
-    p.add_argument("--prewarm-ms", type=float, nargs="+", default=[2.0, 0.0],
+    p.add_argument("--prewarm-ms", type=float, nargs="+", default=[10.0, 0.0],
                    help="the loop's prewarm (0: plain sleep until the tick)")
     p.add_argument("--lockstep", action="store_true",
                    help="ticks back to back on a manual clock (no sleep between ticks: the "

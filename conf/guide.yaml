@@ -39,7 +39,7 @@ limits:                 # states beyond these are ignored as out of bounds
 time_scale: 1.0         # mission seconds per wall second (10: ten times faster, for SITL)
 max_steps: null         # default env.max_steps
 hold_repeats: 3         # hold setpoints sent to every quad on exit
-prewarm_ms: 2.0         # wake this early before a tick, warm the caches, busy-wait (0: plain sleep)
+prewarm_ms: 10.0        # wake this early before a tick and keep warming the caches until it (0: plain sleep)
 log: null               # flight log path; default <hydra run dir>/flight.jsonl
 threads: 1              # torch intra-op threads
 device: cpu

@@ -215,3 +215,32 @@ def test_prewarm_leaves_the_flight_unchanged(tmp_path):
         logs.append([(t["pos"], t["cmd"], t["new_tiles"]) for t in
                      read_log(tmp_path / f"w{warm}.jsonl")[1]])
     assert len(logs[0]) == 60 and logs[0] == logs[1]
+
+
+def test_prewarm_repeats_until_the_tick_and_changes_nothing():
+    """Before a tick the loop keeps warming (tile test, observation, policy on their last
+    inputs) until one more warm-up would pass the tick; on a clock that does not move
+    meanwhile it warms once."""
+    from runtime_support import trained
+
+    from runway_rl.runtime.clock import RealClock
+
+    actor, _ = trained()
+    cfg = outdoor2q()
+    for clock in (RealClock(), ManualClock()):
+        link = make_ground_link("json")
+        loop = make_loop(actor, cfg, link, clock)
+        pos = torch.tensor([[10.0, 3.0], [40.0, 9.0]])
+        loop._last_state = (pos, torch.ones(2, 2), torch.ones(2, dtype=torch.bool))
+        loop._last_input = loop.obs.observation(*loop._last_state, loop.history,
+                                                loop.tiles.tiles)[0]
+        tiles, history = loop.tiles.tiles.clone(), loop.history.clone()
+        t_end = clock.now() + 0.05
+        n = loop._warm_until(t_end)
+        if isinstance(clock, RealClock):
+            assert n >= 3  # a warm-up takes ~1 ms: a 50 ms window holds many
+            assert clock.now() < t_end + 0.02  # stops before the tick, give or take one
+        else:
+            assert n == 1
+        assert torch.equal(loop.tiles.tiles, tiles) and torch.equal(loop.history, history)
+        link.close()

@@ -51,7 +51,7 @@ class GuideConfig(TrainConfig):
     time_scale: float = 1.0  # mission seconds per wall second (1: real time)
     max_steps: int | None = None  # default: env.max_steps
     hold_repeats: int = 3
-    prewarm_ms: float = 2.0  # wake this early, warm the caches, busy-wait for the tick
+    prewarm_ms: float = 10.0  # wake this early, keep warming the caches until the tick
     log: str | None = None  # flight log (default: Hydra run dir / flight.jsonl)
     threads: int = 1  # torch intra-op threads
 

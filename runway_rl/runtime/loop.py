@@ -14,9 +14,11 @@ then gets a hold (``hold_repeats`` times: UDP is lossy), also on an exception or
 
 ``run()`` paces the ticks at 1/dt on the clock (accelerated by its ``time_scale``); a tick
 that overruns skips the slots it missed (the vehicles keep their last command meanwhile, and
-the history says so). It wakes ``prewarm_ms`` before each tick, runs the tile test on a
-scratch map and a trained policy on its last input (pure functions: the baselines are not
-re-run), then busy-waits for the tick, so that the decision meets warm caches. Decision
+the history says so). It wakes ``prewarm_ms`` before each tick and, until the tick, keeps
+re-running the tile test on a scratch map, the observation and a trained policy on their last
+inputs (pure functions: the baselines are not re-run), so that the decision meets warm
+caches: after a sleep the same work is 3-6x slower, and one warm-up followed by an idle
+busy-wait recovers only part of it (RESULTS, issue 15). Decision
 latency per tick (receive -> observation -> policy -> send, wall seconds from
 ``time.perf_counter``) and tick jitter (wall s late) go to the flight log (with the tick's
 CPU time, ``time.thread_time``) and ``latencies`` / ``jitters``.
@@ -56,7 +58,7 @@ class GuidanceLoop:
     def __init__(self, guidance, env_cfg: RunwayConfig, link: GroundLink, fleet: FleetState,
                  clock, flight_log: FlightLog | None = None, *, start_timeout: float = 30.0,
                  max_steps: int | None = None, hold_repeats: int = 3, addresses=None,
-                 prewarm_ms: float = 2.0):
+                 prewarm_ms: float = 10.0):
         if len(fleet.quads) != env_cfg.n_agents:
             raise ValueError(f"the fleet has {len(fleet.quads)} quads but the task has "
                              f"n_agents={env_cfg.n_agents}")
@@ -78,6 +80,7 @@ class GuidanceLoop:
 
         self._pure = not isinstance(guidance, Guidance)
         self._last_input = None
+        self._last_state = None  # (pos, vel, alive) of the last tick, for the warm-up
         # a trained policy reads the observation alone: its tensor function, no TensorDict
         self._act = observation_policy(guidance)
         self.addresses = addresses
@@ -104,17 +107,33 @@ class GuidanceLoop:
         self._warm_up()
 
     def _warm(self) -> None:
-        """Just before a tick: run the tile test on a scratch copy, and a pure policy on
-        its last input, so that the tick finds the code and weights in the caches (after
-        a sleep, other processes have evicted them: 2-5x slower on a shared VM)."""
+        """Before a tick: run the tile test on a scratch copy, the observation of the last
+        state and a pure policy on its last input (no state changes), so that the tick finds
+        the code and weights in the caches (after a sleep, other processes have evicted
+        them: 3-6x slower on a shared VM)."""
         with torch.inference_mode():
             self.tiles.warm(self.prev_pos)
+            if self._last_state is not None:
+                self.obs.observation(*self._last_state, self.history, self.tiles.tiles)
             if self._pure and self._last_input is not None:
                 if self._act is not None:
                     self._act(self._last_input)
                     return
                 with self._deterministic:
                     self.guidance(self._last_input)
+
+    def _warm_until(self, t: float) -> int:
+        """``_warm`` again and again until one more would end past clock time t (s);
+        returns how many ran. Once only on a clock that does not move meanwhile
+        (``ManualClock``)."""
+        clock = self.clock
+        t0 = clock.now()
+        self._warm()
+        n, cost = 1, clock.now() - t0
+        while cost > 0 and clock.now() + cost < t:
+            self._warm()
+            n += 1
+        return n
 
     def _warm_up(self) -> None:
         """One decision on a dummy world (first calls are slow), then the guidance's state
@@ -187,6 +206,7 @@ class GuidanceLoop:
                 inp = self.obs.build(pos, vel, alive, self.history, self.tiles.tiles,
                                      self.step, self.failure_step, self.tiles.done)
                 pos_o, vel_o = inp.get(("agents", "position")), inp.get(("agents", "velocity"))
+            self._last_state = (pos, vel, alive)
             t_obs = time.perf_counter()
             if self.tiles.done:
                 self.solve_time = self.step * self.dt
@@ -301,7 +321,7 @@ class GuidanceLoop:
             while not self.finished and (max_ticks is None or n < max_ticks):
                 if lead > 0:
                     clock.sleep_until(t_next - lead)
-                    self._warm()
+                    self._warm_until(t_next)
                     clock.spin_until(t_next)
                 else:
                     clock.sleep_until(t_next)
