@@ -19,7 +19,7 @@ name: indoor1q
 guidance: learned       # learned | zigzag | planner | greedy
 run: null               # run directory (guidance=learned): its policy and env config
 checkpoint: null        # or a policy.pt file / checkpoint directory
-failure: null           # null | random | [agent, time_s], e.g. failure=[0,20.0]
+failure: null           # null | random | anyT (e.g. any60: a failure in every world, any quad, any time in T s) | [agent, time_s], e.g. failure=[0,20.0]
 n_worlds: 256
 modes: [kinematics, dynamics]
 out: null               # default: Hydra's run dir (a run's own files stay as they are)

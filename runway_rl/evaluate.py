@@ -60,11 +60,14 @@ def load_guidance(cfg: DictConfig):
 
 
 def mode_key(mode: str, failure) -> str:
-    """Results key: "dynamics", "kinematics_failure_20s", "dynamics_failure_random"."""
+    """Results key: "dynamics", "kinematics_failure_20s", "dynamics_failure_random",
+    "dynamics_failure_any60s"."""
     if failure is None:
         return mode
     if failure == "random":
         return f"{mode}_failure_random"
+    if failure[0] == "any":
+        return f"{mode}_failure_any{failure[1]:g}s"
     return f"{mode}_failure_{failure[1]:g}s" + (f"_quad{failure[0]}" if failure[0] else "")
 
 

@@ -60,7 +60,8 @@ def run_evaluation(actor, env_cfg, cfg: DictConfig, n_worlds: int, dynamics: str
 def final_evaluation(actor, env_cfg, cfg: DictConfig) -> dict:
     """The eval.json of a run, keyed as ``python -m runway_rl.evaluate`` keys its results:
     kinematics and dynamics without failures, with random failures as in training when
-    the task has them, and for Q > 1 with quad 0 failing at 20 s (the paper's flights)."""
+    the task has them (and in dynamics a failure in every world, any quad, any time in the
+    first 60 s: "any60"), and for Q > 1 with quad 0 failing at 20 s (the paper's flights)."""
     return {key: run_evaluation(actor, env_cfg, cfg, cfg.eval.final_n_worlds, m, f)
             for key, (m, f) in final_cases(env_cfg).items()}
 
@@ -72,6 +73,7 @@ def final_cases(env_cfg) -> dict:
     cases = [(m, None) for m in ("kinematics", "dynamics")]
     if env_cfg.n_agents > 1 and env_cfg.failure_prob > 0:
         cases += [(m, "random") for m in ("kinematics", "dynamics")]
+        cases.append(("dynamics", ("any", 60.0)))
     if env_cfg.n_agents > 1:
         cases.append(("dynamics", (0, 20.0)))
     return {mode_key(m, f): (m, f) for m, f in cases}

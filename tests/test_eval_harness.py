@@ -64,8 +64,20 @@ def test_random_failures_follow_the_config():
     assert failure_steps(OUT, 10, "random", 3).eq(-1).all()  # failure_prob = 0
 
 
+def test_any_failure_fails_one_quad_in_every_world_within_the_window():
+    spec = parse_failure("any60", OUT)
+    assert spec == ("any", 60.0) == parse_failure(spec, OUT)
+    fs = failure_steps(OUT, 2000, spec, 3)  # OUT trains without failures: the spec decides
+    assert torch.equal(fs, failure_steps(OUT, 2000, spec, 3))
+    assert ((fs >= 0).sum(-1) == 1).all()  # exactly one quad per world
+    steps = fs.max(-1).values
+    assert steps.min() >= 0 and steps.max() < 300 and steps.float().mean() > 120  # [0, 60 s)
+    assert 0.45 < (fs[:, 0] >= 0).float().mean() < 0.55  # either quad
+
+
 @pytest.mark.parametrize("bad, msg", [
-    ((2, 5.0), "agent"), ((0, -1.0), "time"), ("often", "failure"), ((0,), "failure")])
+    ((2, 5.0), "agent"), ((0, -1.0), "time"), ("often", "failure"), ((0,), "failure"),
+    ("any", "after 'any'"), ("anyx", "after 'any'"), ("any0", "after 'any'")])
 def test_bad_failure_specs(bad, msg):
     with pytest.raises(ValueError, match=msg):
         parse_failure(bad, OUT)

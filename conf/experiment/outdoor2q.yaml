@@ -9,3 +9,6 @@ env:
   failure_window: 30.0
 demos:
   margin: 0.2   # the DAgger teacher's turn margin: 0.2 is best outdoors (RESULTS, session 6)
+  # twice the default DAgger worlds per round: with a failure 98.4-98.8 % of the flights finish
+  # against 93-95 % with 256 (two seeds each; RESULTS, "Outdoor 2Q: 512 DAgger worlds")
+  dagger_worlds: 512

@@ -8,7 +8,9 @@ One sampler for the env's resets and for the seeded evaluation worlds
 * failures (Q > 1, failure_prob > 0): with probability failure_prob one quad, chosen
   uniformly, fails at a step uniform in [0, failure_window / dt); −1 = never.
 
-A failure spec is None (no failure), "random" (drawn as above) or (agent index, time s);
+A failure spec is None (no failure), "random" (drawn as above), "anyT" (e.g. "any60": in
+every world one quad, chosen uniformly, fails at a step uniform in [0, T / dt), i.e. the
+above with failure_prob 1 and failure_window T s) or (agent index, time s);
 ``parse_failure`` is the one parser of it (env evaluation, CLIs, config validation).
 """
 
@@ -54,16 +56,33 @@ def sample_failures(cfg: RunwayConfig, n: int, generator: torch.Generator,
     return out
 
 
+_SPECS = "None, 'random', 'anyT' (T s, e.g. 'any60') or (agent, time_s)"
+
+
 def parse_failure(failure: Any, cfg: RunwayConfig):
-    """Normalise a failure spec: None, "random" or (agent index, time s)."""
+    """Normalise a failure spec: None, "random", ("any", T s) or (agent index, time s)."""
     if failure is None or (isinstance(failure, str) and failure.lower() in ("none", "null")):
         return None
+    if (isinstance(failure, (tuple, list)) and len(failure) == 2
+            and isinstance(failure[0], str) and failure[0] == "any"):
+        failure = f"any{failure[1]}"  # already parsed: ("any", T)
     if isinstance(failure, str):
         if failure == "random":
             return "random"
-        raise ValueError(f"failure must be None, 'random' or (agent, time_s), got {failure!r}")
+        if failure.startswith("any"):
+            try:
+                window = float(failure[3:])
+            except ValueError:
+                window = float("nan")
+            if not (window >= cfg.dt and window < float("inf")):
+                raise ValueError(f"failure {failure!r}: the window after 'any' must be a "
+                                 f"time in s >= dt = {cfg.dt:g} (e.g. 'any60')")
+            if cfg.n_agents < 2:
+                raise ValueError("a failure needs n_agents >= 2 (the only quad would be lost)")
+            return "any", window
+        raise ValueError(f"failure must be {_SPECS}, got {failure!r}")
     if not isinstance(failure, Sequence) and not hasattr(failure, "__len__"):
-        raise ValueError(f"failure must be None, 'random' or (agent, time_s), got {failure!r}")
+        raise ValueError(f"failure must be {_SPECS}, got {failure!r}")
     items = list(failure)
     if len(items) != 2:
         raise ValueError(f"failure must be (agent, time_s), got {failure!r}")

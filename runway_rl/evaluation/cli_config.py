@@ -21,7 +21,7 @@ class EvaluateConfig(TrainConfig):
     guidance: str = "learned"  # learned | zigzag | planner | greedy
     run: str | None = None  # run directory of a trained policy (guidance=learned)
     checkpoint: str | None = None  # or a policy file / checkpoint
-    failure: Any | None = None  # null | random | [agent, time_s]
+    failure: Any | None = None  # null | random | anyT | [agent, time_s]
     n_worlds: int = 256
     modes: list[str] = field(default_factory=lambda: ["kinematics", "dynamics"])
     out: str | None = None  # output directory (default: Hydra's run dir, never the run's)

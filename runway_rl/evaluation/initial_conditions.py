@@ -23,12 +23,17 @@ def failure_steps(cfg: RunwayConfig, n_worlds: int, failure, seed: int) -> torch
     """Env ``"failure_step"`` input [n_worlds, Q] int64 (−1 = never) for a parsed spec.
 
     (agent, t): that quad fails at step round(t / dt) in every world. "random": as in
-    training (``envs.worlds.sample_failures``), from the generator seeded ``seed + 1``.
+    training (``envs.worlds.sample_failures``), from the generator seeded ``seed + 1``;
+    ("any", T): the same draw with failure_prob 1 and failure_window T s (a failure in
+    every world).
     """
     if failure is None:
         return torch.full((n_worlds, cfg.n_agents), -1, dtype=torch.int64)
     if failure == "random":
         return sample_failures(cfg, n_worlds, torch.Generator().manual_seed(int(seed) + 1))
+    if failure[0] == "any":
+        return sample_failures(cfg.replace(failure_prob=1.0, failure_window=failure[1]),
+                               n_worlds, torch.Generator().manual_seed(int(seed) + 1))
     return scripted_failures(cfg, n_worlds, *failure)
 
 
