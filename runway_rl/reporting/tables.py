@@ -59,6 +59,8 @@ def failure_label(failure) -> str:
         return "none"
     if failure == "random":
         return "random"
+    if failure[0] == "any":
+        return f"any quad, any time in {failure[1]:g} s"
     return f"quad {failure[0]} at {failure[1]:g} s"
 
 
