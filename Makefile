@@ -8,7 +8,7 @@ STAMP   := $(VENV)/.installed
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
-	# torch first: torchrl's compiled extension needs exactly this build (see shared notes)
+	# torch first: torchrl 0.14.1's compiled extension is built against exactly this torch (README)
 	$(BIN)/pip install -q torch==2.14.1
 	$(BIN)/pip install -q -e ".[dev,distributed,mavlink,onnx]"
 	touch $(STAMP)
