@@ -178,7 +178,11 @@ def measure(q: int, policy: str, transport: str, ticks: int, time_scale: float,
             "cpu_ms": {"p50": pct(cpu, 50), "p99": pct(cpu, 99)},
             "jitter_ms": None if lockstep else {"p50": pct(jit, 50), "p99": pct(jit, 99),
                                                 "max": max(jit)},
-            "parts_p50_ms": {n: pct([p[i] for p in parts], 50) for i, n in enumerate(names)}}
+            "parts_p50_ms": {n: pct([p[i] for p in parts], 50) for i, n in enumerate(names)},
+            # each part's own p99, and the parts of the ticks at or above the p99 latency
+            "parts_p99_ms": {n: pct([p[i] for p in parts], 99) for i, n in enumerate(names)},
+            "slow_ticks_parts_ms": [p for t, p in zip(lat, parts, strict=True)
+                                    if t >= pct(lat, 99)]}
 
 
 def machine() -> dict:

@@ -11,3 +11,6 @@ env:
   others_history: true
 demos:
   margin: 0.1   # the DAgger teacher's turn margin: 0.1 is best for two quads indoors
+  # twice the default DAgger worlds per round: 11.5 / 11.7 s against 12.6 / 12.5 s with 256
+  # (seeds 0 / 1; RESULTS, "Outdoor 2Q: 512 DAgger worlds")
+  dagger_worlds: 512

@@ -104,6 +104,7 @@ trainer:
 demos:
   guidance: planner
   replan: step
+  margin: 0.1
   worlds: 256
   steps: 600
   noise: 0.0
@@ -117,7 +118,7 @@ demos:
   q_filter: false
   pretrain_updates: 0
   dagger_rounds: 12
-  dagger_worlds: 256
+  dagger_worlds: 512
   dagger_fit_steps: 2000
   dagger_batch: 512
   dagger_lr: 0.001
