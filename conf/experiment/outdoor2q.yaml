@@ -9,6 +9,7 @@ env:
   failure_window: 30.0
 demos:
   margin: 0.2   # the DAgger teacher's turn margin: 0.2 is best outdoors (RESULTS, session 6)
-  # twice the default DAgger worlds per round: with a failure 98.4-98.8 % of the flights finish
-  # against 93-95 % with 256 (two seeds each; RESULTS, "Outdoor 2Q: 512 DAgger worlds")
-  dagger_worlds: 512
+  # four times the default DAgger worlds per round: with a failure at 20 s 99.2 % of the flights
+  # finish in 29.5-30.4 s, against 93-95 % in 34-38 s with 256 (two seeds each; RESULTS,
+  # "Outdoor 2Q: more DAgger worlds")
+  dagger_worlds: 1024

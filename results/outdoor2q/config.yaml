@@ -118,7 +118,7 @@ demos:
   q_filter: false
   pretrain_updates: 0
   dagger_rounds: 12
-  dagger_worlds: 512
+  dagger_worlds: 1024
   dagger_fit_steps: 2000
   dagger_batch: 512
   dagger_lr: 0.001
