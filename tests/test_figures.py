@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import ROOT, cli_env
 
@@ -89,6 +90,18 @@ def test_ema_matches_the_paper_smoothing():
     assert list(ema([0.0, 10.0, 10.0], 0.9)) == pytest.approx([0.0, 1.0, 1.9])
     assert list(ema([float("nan"), 2.0, float("nan")], 0.5)) == pytest.approx(
         [float("nan"), 2.0, 2.0], nan_ok=True)
+
+
+def test_short_curves_are_drawn_as_measured_long_ones_smoothed():
+    from runway_rl.reporting.learning_curves import curve_values
+    from runway_rl.reporting.smoothing import ema
+
+    short = [{"success_rate": v} for v in (0.0, 0.98, 0.98, 0.99)]  # pre-training row first
+    assert np.allclose(curve_values(short, "success_rate"), [0.0, 0.98, 0.98, 0.99])
+    long_ = [{"success_rate": 0.0}] + [{"success_rate": 0.98}] * 11
+    y = curve_values(long_, "success_rate")
+    assert np.allclose(y, ema([r["success_rate"] for r in long_], 0.9)) and y[-1] < 0.7
+    assert np.isnan(curve_values([{"success_rate": None}, {}], "success_rate")).all()
 
 
 def test_evaluate_cli_reproduces_the_runs_eval_json(results, tmp_path):
