@@ -106,6 +106,8 @@ def test_presets_follow_the_paper():
     ("eval.select=last", "eval.select"),
     ("algo.v_max=-1.0", "algo.v_max"),
     ("demos.margin=0.5", "demos.margin must lie in [0, 0.5)"),
+    ("demos.replan=always", "demos.replan must be 'step', 'split' or 'event'"),
+    ("demos.fault_tolerant=false", "demos.fault_tolerant false needs demos.replan"),
 ])
 def test_bad_values_fail_naming_the_key(override, key):
     cfg = _compose(override)

@@ -46,6 +46,8 @@ class SweepPlan:
     lanes: torch.Tensor  # [B, Q, K, 2] long: lane before / after the boundary, −1 none
     v_pass: torch.Tensor  # [B, Q, K] m/s: advance speed wanted when crossing
     width: torch.Tensor  # [B] m: lane width along the advance axis
+    start: torch.Tensor  # [B, Q] long: the quad's region is lanes [start, end) ...
+    end: torch.Tensor  # [B, Q] long: ... of the advance axis
 
 
 @dataclass
@@ -181,12 +183,15 @@ def _best_split(cost: torch.Tensor, alive: torch.Tensor, pos_a: torch.Tensor):
 
 def plan_sweeps(pending: torch.Tensor, pos: torch.Tensor, vel: torch.Tensor,
                 alive: torch.Tensor, edges_x: torch.Tensor, edges_y: torch.Tensor, *,
-                a_max: float, v_max: float, margin: float) -> SweepPlan:
+                a_max: float, v_max: float, margin: float,
+                regions: SweepPlan | None = None) -> SweepPlan:
     """Plan every world's sweeps.
 
     pending [B, S_L, S_W] bool (tiles still to inspect); pos, vel [B, Q, 2] (m, m/s),
     the quads' predicted states; alive [B, Q]; margin: fraction of a tile by which the
-    oscillation axis goes past the extreme tiles' inner edges.
+    oscillation axis goes past the extreme tiles' inner edges. regions: a plan whose
+    advance axis and regions (``axis``, ``start``, ``end``) to keep — only the sweeps
+    inside them (direction, starting extreme, turning points) are planned anew.
     """
     q = alive.shape[1]
     cands = []
@@ -195,9 +200,12 @@ def plan_sweeps(pending: torch.Tensor, pos: torch.Tensor, vel: torch.Tensor,
         cost, variant, first, last = _region_costs(
             ln, pos[..., axis], vel[..., axis], pos[..., 1 - axis], vel[..., 1 - axis],
             a_max, v_max)
-        span, cuts = _best_split(cost, alive, pos[..., axis])
+        if regions is None:
+            span, cuts = _best_split(cost, alive, pos[..., axis])
+        else:  # the kept regions (those of the other axis are dropped by _select below)
+            span, cuts = None, (regions.start.clamp_max(ln.n), regions.end.clamp_max(ln.n))
         cands.append((span, ln, variant, first, last, cuts))
-    use_y = cands[1][0] < cands[0][0]
+    use_y = cands[1][0] < cands[0][0] if regions is None else regions.axis == 1
     plans = [_turning_points(*c[1:], q, a_max, v_max) for c in cands]
     return _select(plans[0], plans[1], use_y)
 
@@ -252,7 +260,8 @@ def _turning_points(ln: _Lanes, variant, first, last, cuts, q: int, a_max: float
                      sigma=torch.where(rev, -1.0, 1.0).to(ln.g.dtype), n_tp=n_tp,
                      g=ln.g[bnd], side=side.to(ln.g.dtype), bounds=bounds, target=target,
                      lanes=lanes, v_pass=v_pass,
-                     width=torch.full((b,), ln.width, dtype=ln.g.dtype, device=dev))
+                     width=torch.full((b,), ln.width, dtype=ln.g.dtype, device=dev),
+                     start=start, end=end)
 
 
 def _pad(t: torch.Tensor, k: int, value) -> torch.Tensor:
@@ -278,4 +287,5 @@ def _select(p0: SweepPlan, p1: SweepPlan, use_1: torch.Tensor) -> SweepPlan:
         target=pick(p0.target, p1.target, u3, 0.0),
         lanes=torch.where(u3.unsqueeze(-1), _pad(p1.lanes, k, -1), _pad(p0.lanes, k, -1)),
         v_pass=pick(p0.v_pass, p1.v_pass, u3, 0.0),
-        width=torch.where(use_1, p1.width, p0.width))
+        width=torch.where(use_1, p1.width, p0.width), start=pick(p0.start, p1.start, u2, 0),
+        end=pick(p0.end, p1.end, u2, 0))

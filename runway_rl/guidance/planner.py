@@ -18,10 +18,13 @@ tensor control over [B, Q]:
   at its turn (speed = distance / the oscillation axis's time to go), never faster than
   lets it cross at the planned speed, and backs up if it crossed too early;
 * when its TPs are done, a quad helps with whatever is left, greedily
-  (``targets.greedy_targets``), so that every tile is eventually inspected.
+  (``targets.greedy_targets``), so that every tile is eventually inspected (the
+  failure-intolerant variant, ``fault_tolerant=False``, holds its position instead).
 """
 
 from __future__ import annotations
+
+from dataclasses import fields
 
 import torch
 from tensordict import TensorDictBase
@@ -40,6 +43,9 @@ def _take(t: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
     return t.gather(2, idx.view(*idx.shape, 1, *([1] * (t.dim() - 3))).expand(shape)).squeeze(2)
 
 
+_FIELDS = tuple(f.name for f in fields(SweepPlan))
+
+
 class CoveragePlanner(Guidance):
     """Fault-tolerant coverage planner (see module docstring).
 
@@ -53,13 +59,22 @@ class CoveragePlanner(Guidance):
             the plan; "step" replans every step from the current state (receding
             horizon: no state kept between steps but the delay line of sent commands,
             so the command is a function of what the quads' observations hold; ~1 s
-            slower indoors, 3 s outdoors, and 4x the compute per step).
+            slower indoors, 3 s outdoors, and 4x the compute per step); "split" keeps
+            the regions (advance axis and each quad's lanes) of the last event and
+            replans the sweeps inside them every step — with two quads the receding
+            split swaps the quads' regions back and forth mid-flight, which this
+            removes (indoor 2Q 7.4 s against 8.1 s for "step" and 7.0 s for "event",
+            64 worlds of seed 999, dynamics mode; one quad: as "step").
+        fault_tolerant: False makes the failure-intolerant planner: no new split when a
+            quad fails, and a quad done with its own region holds its position instead of
+            helping — the failed quad's tiles stay pending (needs replan "event" or
+            "split"; with "step" the split is always the working quads').
     """
 
-    REPLAN = ("event", "step")
+    REPLAN = ("event", "step", "split")
 
     def __init__(self, cfg: RunwayConfig, margin: float = 0.1, backoff: float = 0.05,
-                 replan: str = "event"):
+                 replan: str = "event", fault_tolerant: bool = True):
         super().__init__(cfg)
         if not 0 <= margin < 0.5:
             raise ValueError(f"margin must lie in [0, 0.5), got {margin!r}")
@@ -67,7 +82,11 @@ class CoveragePlanner(Guidance):
             raise ValueError(f"backoff must lie in [0, 1), got {backoff!r}")
         if replan not in self.REPLAN:
             raise ValueError(f"replan must be one of {self.REPLAN}, got {replan!r}")
+        if not fault_tolerant and replan == "step":
+            raise ValueError("fault_tolerant=False needs replan 'event' or 'split' (replanning "
+                             "every step always splits the area among the working quads)")
         self.margin, self.backoff, self.replan = float(margin), float(backoff), replan
+        self.fault_tolerant = bool(fault_tolerant)
         self._boxes = tile_boxes(self.edges_x, self.edges_y)
         self.plan: SweepPlan | None = None
         self.n_plans = 0  # planning events so far (worlds planned, summed)
@@ -79,18 +98,23 @@ class CoveragePlanner(Guidance):
         self.prev_alive = torch.ones(b, q, dtype=torch.bool, device=like.device)
         self.plan = None
 
-    def _replan(self, worlds: torch.Tensor, pending: torch.Tensor, pos, vel, alive) -> None:
-        """Plan the worlds where worlds [B] is True and splice them into the plan."""
+    def _replan(self, worlds: torch.Tensor, pending: torch.Tensor, pos, vel, alive,
+                regions: bool = False) -> None:
+        """Plan the worlds where worlds [B] is True and splice them into the plan;
+        regions: keep those worlds' advance axis and regions (``plan_sweeps``)."""
         c = self.cfg
         sub = worlds.nonzero(as_tuple=True)[0]
         b = pending.shape[0]
+        keep = None
+        if regions:
+            keep = SweepPlan(**{n: getattr(self.plan, n)[sub] for n in _FIELDS})
         new = plan_sweeps(pending[sub].view(-1, c.tiles_long, c.tiles_wide), pos[sub],
                           vel[sub], alive[sub], self.edges_x.to(pos), self.edges_y.to(pos),
-                          a_max=c.accel_max, v_max=c.vel_max, margin=self.margin)
+                          a_max=c.accel_max, v_max=c.vel_max, margin=self.margin,
+                          regions=keep)
         self.n_plans += int(sub.numel())
         old = self.plan if self.plan is not None else _blank_like(new, b)
-        for name in ("axis", "sigma", "n_tp", "g", "side", "bounds", "target", "lanes",
-                     "v_pass", "width"):
+        for name in _FIELDS:
             getattr(old, name)[sub] = getattr(new, name)
         self.plan = old
         self.idx[sub] = 0
@@ -102,13 +126,15 @@ class CoveragePlanner(Guidance):
         b, q = pos.shape[:2]
         alive = td.get(ALIVE).reshape(b, q)
         pending = self.pending_after(td.get("inspected"), path, alive)  # [B, T]
-        failed = (self.prev_alive & ~alive).any(-1)
+        failed = (self.prev_alive & ~alive).any(-1) & self.fault_tolerant
         self.prev_alive = alive.clone()
         replan = fresh | failed
         if self.plan is None or self.replan == "step":
             replan = torch.ones_like(replan)
         if replan.any():
             self._replan(replan, pending, pos, vel, alive)
+        if self.replan == "split" and not bool(replan.all()):
+            self._replan(~replan, pending, pos, vel, alive, regions=True)
         p = self.plan
         ax = p.axis.view(b, 1).expand(b, q)
         pa = torch.where(ax == 0, pos[..., 0], pos[..., 1])
@@ -147,6 +173,9 @@ class CoveragePlanner(Guidance):
         acc = torch.stack([torch.where(ax == 0, acc_a, acc_o),
                            torch.where(ax == 0, acc_o, acc_a)], dim=-1)
         helping = alive & ~sweeping
+        if not self.fault_tolerant:  # done with its region: stop and hold position
+            return torch.where(sweeping.unsqueeze(-1), acc,
+                               fly_to(pos, pos, vel, 0.0, c))
         if helping.any():  # quads done with their sweep help greedily with what is left
             boxes = tuple(t.to(pos.device, pos.dtype) for t in self._boxes)
             aim, _, has = greedy_targets(pos, vel, alive, pending, boxes,
@@ -201,7 +230,8 @@ def _blank_like(new: SweepPlan, b: int) -> SweepPlan:
     return SweepPlan(axis=blank(new.axis), sigma=blank(new.sigma) + 1, n_tp=blank(new.n_tp),
                      g=blank(new.g), side=blank(new.side) + 1, bounds=blank(new.bounds),
                      target=blank(new.target), lanes=blank(new.lanes) - 1,
-                     v_pass=blank(new.v_pass), width=blank(new.width) + 1)
+                     v_pass=blank(new.v_pass), width=blank(new.width) + 1,
+                     start=blank(new.start), end=blank(new.end))
 
 
 __all__ = ["CoveragePlanner"]

@@ -101,8 +101,10 @@ def make_replay(cfg: DictConfig, run_dir: Path, resume: bool):
 
 def demonstrator_kwargs(d) -> dict:
     """Constructor arguments of the demonstrating guidance from the ``demos`` group (the
-    planner's replanning mode and turn margin; none for the others)."""
-    return {"replan": d.replan, "margin": d.margin} if d.guidance == "planner" else {}
+    planner's replanning mode, turn margin and fault tolerance; none for the others)."""
+    if d.guidance != "planner":
+        return {}
+    return {"replan": d.replan, "margin": d.margin, "fault_tolerant": d.fault_tolerant}
 
 
 def make_demos(cfg: DictConfig, env_cfg: RunwayConfig, builder: TransitionBuilder,

@@ -54,8 +54,9 @@ class DemosConfig:
     actor clones it where the critic prefers it (Q-filter)."""
 
     guidance: str | None = None  # None: no demonstrations; planner | greedy | zigzag
-    replan: str = "step"  # planner only: "step" (receding horizon) | "event"
+    replan: str = "step"  # planner only: "step" (receding horizon) | "split" | "event"
     margin: float = 0.1  # planner only: fraction of a tile its turns go past the extreme tiles
+    fault_tolerant: bool = True  # planner only: False = no new split at a failure, no helping
     worlds: int = 256  # B worlds flown in parallel
     steps: int = 600  # world-steps per world (episodes restart as they finish)
     noise: float = 0.0  # Gaussian noise on the demonstrator's commands, std / a_max

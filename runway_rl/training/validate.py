@@ -120,8 +120,11 @@ def validate_demos(cfg: DictConfig) -> None:
         return
     _need(d.guidance in GUIDANCES, "demos.guidance", f"must be null or one of "
           f"{sorted(GUIDANCES)}", d.guidance)
-    _need(d.replan in ("step", "event"), "demos.replan", "must be 'step' or 'event'", d.replan)
+    _need(d.replan in ("step", "event", "split"), "demos.replan",
+          "must be 'step', 'split' or 'event'", d.replan)
     _need(0.0 <= d.margin < 0.5, "demos.margin", "must lie in [0, 0.5)", d.margin)
+    _need(d.fault_tolerant or d.replan != "step", "demos.fault_tolerant",
+          "false needs demos.replan 'split' or 'event'", d.fault_tolerant)
     _need(d.worlds >= 1, "demos.worlds", "must be >= 1", d.worlds)
     _need(d.steps >= 1, "demos.steps", "must be >= 1", d.steps)
     _need(d.noise >= 0, "demos.noise", "must be >= 0", d.noise)
