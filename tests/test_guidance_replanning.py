@@ -1,5 +1,6 @@
-"""The planner's replanning modes: "split" keeps the regions of the last event (episode
-start, a failure) and replans only the sweeps inside them."""
+"""The planner's replanning modes ("split" keeps the regions of the last event — episode
+start, a failure — and replans only the sweeps inside them), its quad orders and its
+failure-intolerant variant."""
 
 import pytest
 import torch
@@ -12,15 +13,16 @@ from runway_rl.guidance import make_guidance
 from runway_rl.guidance.partition import plan_sweeps
 
 
-def _plan(cfg, pos, regions=None):
+def _plan(cfg, pos, regions=None, orders="all", vel=None):
     ex, ey = tile_edges(cfg.length, cfg.width, cfg.tiles_long, cfg.tiles_wide,
                         dtype=torch.float32)
     pos = torch.tensor(pos, dtype=torch.float32)
     b, q = pos.shape[:2]
     pending = torch.tensor(cfg.tile_mask()).expand(b, -1, -1)
-    return plan_sweeps(pending, pos, torch.zeros_like(pos), torch.ones(b, q, dtype=torch.bool),
+    vel = torch.zeros_like(pos) if vel is None else torch.tensor(vel, dtype=torch.float32)
+    return plan_sweeps(pending, pos, vel, torch.ones(b, q, dtype=torch.bool),
                        ex, ey, a_max=cfg.accel_max, v_max=cfg.vel_max, margin=0.1,
-                       regions=regions)
+                       regions=regions, orders=orders)
 
 
 def test_kept_regions_survive_the_quads_swapping_places():
@@ -94,3 +96,31 @@ def test_failure_intolerant_planner_leaves_the_failed_quads_region():
 def test_failure_intolerance_needs_a_kept_split():
     with pytest.raises(ValueError, match="fault_tolerant=False needs replan"):
         make_guidance("planner", preset("indoor"), replan="step", fault_tolerant=False)
+
+
+def test_position_order_keeps_the_quads_in_their_order_along_the_stripes():
+    cfg = preset("outdoor", n_agents=2)
+    # quad 0 left of quad 1, both racing left at full speed: turning round costs more than
+    # swapping regions, so "all" sends quad 1 to the left half; "position" keeps the order
+    pos, vel = [[[-10.0, 0.0], [10.0, 0.0]]], [[[-5.0, 0.0], [-5.0, 0.0]]]
+    free = _plan(cfg, pos, vel=vel)
+    kept = _plan(cfg, pos, vel=vel, orders="position")
+    assert (free.start.tolist(), free.end.tolist()) == ([[3, 0]], [[8, 3]])  # swapped
+    assert (kept.start.tolist(), kept.end.tolist()) == ([[0, 4]], [[4, 8]])
+
+
+def test_position_order_flies_two_quads_faster_when_replanning_every_step():
+    cfg = preset("indoor", n_agents=2)
+    times = {}
+    for orders in ("all", "position"):
+        s = evaluate(cfg, make_guidance("planner", cfg, replan="step", margin=0.3,
+                                        orders=orders),
+                     n_worlds=32, seed=999, dynamics="dynamics")
+        assert s["success_rate"] == 1.0, (orders, s)
+        times[orders] = s["solve_time_mean"]
+    assert times["position"] < times["all"] - 0.5, times  # measured 6.9 against 8.2 s
+
+
+def test_unknown_orders_are_named():
+    with pytest.raises(ValueError, match="orders must be one of"):
+        make_guidance("planner", preset("indoor"), orders="random")

@@ -16,7 +16,8 @@ end of a lane.
 Regions: every working quad gets a contiguous run of lanes. The split minimises the
 largest estimated completion time (approach from the quad's predicted state + one leg
 per lane) by dynamic programming over split points, for each order of the quads along
-the stripes (all orders for Q <= 3, else sorted by position), both advance axes and,
+the stripes (all orders for Q <= 3, else sorted by position; or always by position),
+both advance axes and,
 per region, both sweep directions and starting extremes.
 """
 
@@ -154,21 +155,26 @@ def _split(cost: torch.Tensor, alive: torch.Tensor, order: torch.Tensor):
     return f[:, n], cuts
 
 
-def _orders(pos_a: torch.Tensor) -> list[torch.Tensor]:
-    """Orders of the quads along the stripes to try: all for Q <= 3, else by position."""
+ORDERS = ("all", "position")
+
+
+def _orders(pos_a: torch.Tensor, orders: str = "all") -> list[torch.Tensor]:
+    """Orders of the quads along the stripes to try: all for Q <= 3 (``orders="all"``),
+    else the one of their positions along the advance axis."""
     b, q = pos_a.shape
-    if q <= 3:
+    if q <= 3 and orders == "all":
         return [torch.tensor(p, device=pos_a.device).expand(b, q)
                 for p in itertools.permutations(range(q))]
     return [pos_a.argsort(dim=1)]
 
 
-def _best_split(cost: torch.Tensor, alive: torch.Tensor, pos_a: torch.Tensor):
+def _best_split(cost: torch.Tensor, alive: torch.Tensor, pos_a: torch.Tensor,
+                orders: str = "all"):
     """Best split over the quad orders. Returns (makespan [B], (start, end) [B, Q] each:
     quad q sweeps lanes [start, end))."""
     q = alive.shape[1]
     span = start = end = None
-    for order in _orders(pos_a):
+    for order in _orders(pos_a, orders):
         s, cu = _split(cost, alive, order)
         st = torch.empty_like(cu[:, :q]).scatter_(1, order, cu[:, :q])
         en = torch.empty_like(cu[:, :q]).scatter_(1, order, cu[:, 1:])
@@ -184,15 +190,20 @@ def _best_split(cost: torch.Tensor, alive: torch.Tensor, pos_a: torch.Tensor):
 def plan_sweeps(pending: torch.Tensor, pos: torch.Tensor, vel: torch.Tensor,
                 alive: torch.Tensor, edges_x: torch.Tensor, edges_y: torch.Tensor, *,
                 a_max: float, v_max: float, margin: float,
-                regions: SweepPlan | None = None) -> SweepPlan:
+                regions: SweepPlan | None = None, orders: str = "all") -> SweepPlan:
     """Plan every world's sweeps.
 
     pending [B, S_L, S_W] bool (tiles still to inspect); pos, vel [B, Q, 2] (m, m/s),
     the quads' predicted states; alive [B, Q]; margin: fraction of a tile by which the
     oscillation axis goes past the extreme tiles' inner edges. regions: a plan whose
     advance axis and regions (``axis``, ``start``, ``end``) to keep — only the sweeps
-    inside them (direction, starting extreme, turning points) are planned anew.
+    inside them (direction, starting extreme, turning points) are planned anew. orders:
+    "all" tries every order of the quads along the stripes (Q <= 3), "position" only the
+    order of their positions along the advance axis (the quads' regions never swap while
+    they keep their order: see ``CoveragePlanner``).
     """
+    if orders not in ORDERS:
+        raise ValueError(f"orders must be one of {ORDERS}, got {orders!r}")
     q = alive.shape[1]
     cands = []
     for axis in (0, 1):
@@ -201,7 +212,7 @@ def plan_sweeps(pending: torch.Tensor, pos: torch.Tensor, vel: torch.Tensor,
             ln, pos[..., axis], vel[..., axis], pos[..., 1 - axis], vel[..., 1 - axis],
             a_max, v_max)
         if regions is None:
-            span, cuts = _best_split(cost, alive, pos[..., axis])
+            span, cuts = _best_split(cost, alive, pos[..., axis], orders)
         else:  # the kept regions (those of the other axis are dropped by _select below)
             span, cuts = None, (regions.start.clamp_max(ln.n), regions.end.clamp_max(ln.n))
         cands.append((span, ln, variant, first, last, cuts))

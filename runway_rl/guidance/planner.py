@@ -33,7 +33,7 @@ from runway_rl.envs.config import RunwayConfig
 from runway_rl.guidance.base import ALIVE, Guidance
 from runway_rl.guidance.control import accel_to, min_time_stop
 from runway_rl.guidance.greedy import fly_to
-from runway_rl.guidance.partition import SweepPlan, plan_sweeps
+from runway_rl.guidance.partition import ORDERS, SweepPlan, plan_sweeps
 from runway_rl.guidance.targets import greedy_targets, tile_boxes
 
 
@@ -69,12 +69,19 @@ class CoveragePlanner(Guidance):
             quad fails, and a quad done with its own region holds its position instead of
             helping — the failed quad's tiles stay pending (needs replan "event" or
             "split"; with "step" the split is always the working quads').
+        orders: "all" tries every order of the quads along the stripes (Q <= 3) and keeps
+            the one of least estimated makespan; "position" keeps the quads' order along
+            the advance axis. Replanning every step with "all", two quads swap regions back
+            and forth mid-flight (near-equal estimates; each swap reverses both); with
+            "position" they do not, and the plans are faster even once (64 worlds of seed
+            999, dynamics mode, "step" / "event": indoor 2Q 7.2 / 6.8 s against 8.1 / 7.0 s
+            at margin 0.1; outdoor 2Q 19.9 / 18.8 s against 20.2 / 19.0 s at 0.2).
     """
 
     REPLAN = ("event", "step", "split")
 
     def __init__(self, cfg: RunwayConfig, margin: float = 0.1, backoff: float = 0.05,
-                 replan: str = "event", fault_tolerant: bool = True):
+                 replan: str = "event", fault_tolerant: bool = True, orders: str = "all"):
         super().__init__(cfg)
         if not 0 <= margin < 0.5:
             raise ValueError(f"margin must lie in [0, 0.5), got {margin!r}")
@@ -86,7 +93,9 @@ class CoveragePlanner(Guidance):
             raise ValueError("fault_tolerant=False needs replan 'event' or 'split' (replanning "
                              "every step always splits the area among the working quads)")
         self.margin, self.backoff, self.replan = float(margin), float(backoff), replan
-        self.fault_tolerant = bool(fault_tolerant)
+        if orders not in ORDERS:
+            raise ValueError(f"orders must be one of {ORDERS}, got {orders!r}")
+        self.fault_tolerant, self.orders = bool(fault_tolerant), orders
         self._boxes = tile_boxes(self.edges_x, self.edges_y)
         self.plan: SweepPlan | None = None
         self.n_plans = 0  # planning events so far (worlds planned, summed)
@@ -111,7 +120,7 @@ class CoveragePlanner(Guidance):
         new = plan_sweeps(pending[sub].view(-1, c.tiles_long, c.tiles_wide), pos[sub],
                           vel[sub], alive[sub], self.edges_x.to(pos), self.edges_y.to(pos),
                           a_max=c.accel_max, v_max=c.vel_max, margin=self.margin,
-                          regions=keep)
+                          regions=keep, orders=self.orders)
         self.n_plans += int(sub.numel())
         old = self.plan if self.plan is not None else _blank_like(new, b)
         for name in _FIELDS:

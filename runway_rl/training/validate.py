@@ -123,6 +123,8 @@ def validate_demos(cfg: DictConfig) -> None:
     _need(d.replan in ("step", "event", "split"), "demos.replan",
           "must be 'step', 'split' or 'event'", d.replan)
     _need(0.0 <= d.margin < 0.5, "demos.margin", "must lie in [0, 0.5)", d.margin)
+    _need(d.orders in ("all", "position"), "demos.orders", "must be 'all' or 'position'",
+          d.orders)
     _need(d.fault_tolerant or d.replan != "step", "demos.fault_tolerant",
           "false needs demos.replan 'split' or 'event'", d.fault_tolerant)
     _need(d.worlds >= 1, "demos.worlds", "must be >= 1", d.worlds)
