@@ -141,8 +141,11 @@ def test_algo_d4pg_is_the_paper_and_the_others_change_what_results_measured():
         1e-5, 5000, [512, 512, 512])
     demos = _compose().demos
     assert (demos.guidance, demos.replan, demos.dagger_rounds) == ("planner", "step", 12)
-    # the DAgger teacher's turn margin: 0.3 by default, 0.2 outdoors, 0.1 for indoor 2Q,
-    # the planner's own 0.1 for replay demonstrations
+    # the DAgger teacher's turn margin: 0.3 by default, 0.2 for outdoor 1Q, the planner's
+    # own 0.1 for replay demonstrations; the 2-quad tasks' teachers keep the quads' order
     assert demos.margin == 0.3 and _compose("demos=planner").demos.margin == 0.1
-    assert [_compose(f"+experiment={e}").demos.margin for e in
-            ("outdoor1q", "outdoor2q", "outdoor2qf", "indoor2q")] == [0.2, 0.2, 0.2, 0.1]
+    two = ("outdoor2q", "outdoor2qf", "indoor2q")
+    assert [_compose(f"+experiment={e}").demos.margin for e in ("outdoor1q", *two)] == [
+        0.2, 0.3, 0.3, 0.3]
+    assert demos.orders == "all"
+    assert {_compose(f"+experiment={e}").demos.orders for e in two} == {"position"}

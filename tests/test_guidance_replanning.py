@@ -124,3 +124,27 @@ def test_position_order_flies_two_quads_faster_when_replanning_every_step():
 def test_unknown_orders_are_named():
     with pytest.raises(ValueError, match="orders must be one of"):
         make_guidance("planner", preset("indoor"), orders="random")
+
+
+def _axes(axis_hold, worlds=32, steps=60):
+    cfg = preset("indoor", n_agents=2, dynamics="dynamics")
+    env = RunwayInspectionEnv(cfg, batch_size=worlds, seed=999)
+    g = make_guidance("planner", cfg, replan="step", orders="position", margin=0.3,
+                      axis_hold=axis_hold)
+    td = env.reset()
+    axes = []
+    for _ in range(steps):
+        td = g(td)
+        axes.append(g.plan.axis.clone())
+        td = env.step(td).get("next")
+    return g, torch.stack(axes)  # [T, B]
+
+
+def test_axis_hold_keeps_the_areas_advance_axis():
+    free_g, free = _axes(0.0)
+    held_g, held = _axes(1.0)
+    assert free_g._area_axis() == held_g._area_axis() == 1  # indoor: along the length
+    assert bool((free != 1).any())  # without a hold the axis switches in some steps
+    assert bool((held == 1).all())
+    with pytest.raises(ValueError, match="axis_hold must be >= 0"):
+        make_guidance("planner", preset("indoor"), axis_hold=-1.0)

@@ -10,7 +10,11 @@ env:
   # depends on where both quads will be. Measured: 12.6 s against 15.0 s without (RESULTS).
   others_history: true
 demos:
-  margin: 0.1   # the DAgger teacher's turn margin: 0.1 is best for two quads indoors
+  # The teacher keeps the quads' order along the stripes: replanning every step over every
+  # order, it swapped the quads' regions back and forth (8.1 s; kept order 6.9 s, 64 worlds
+  # of seed 999) and its clone flew 11.5 s; with the kept order 9.3 s (RESULTS, session 8).
+  orders: position
+  margin: 0.3   # the DAgger teacher's turn margin: 0.3 is best with the kept order
   # twice the default DAgger worlds per round: 11.5 / 11.7 s against 12.6 / 12.5 s with 256
   # (seeds 0 / 1; RESULTS, "Outdoor 2Q: 512 DAgger worlds")
   dagger_worlds: 512

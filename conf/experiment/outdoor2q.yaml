@@ -8,7 +8,11 @@ env:
   failure_prob: 0.5
   failure_window: 30.0
 demos:
-  margin: 0.2   # the DAgger teacher's turn margin: 0.2 is best outdoors (RESULTS, session 6)
+  # The teacher keeps the quads' order along the stripes (no region swaps when it replans
+  # every step): its clone flies 22.0 s, 25.7 s with quad 0 failing at 20 s, against 24.4 /
+  # 30.4 s over every order (RESULTS, session 8); margin 0.3 is best with the kept order.
+  orders: position
+  margin: 0.3
   # four times the default DAgger worlds per round: with a failure at 20 s 99.2 % of the flights
   # finish in 29.5-30.4 s, against 93-95 % in 34-38 s with 256 (two seeds each; RESULTS,
   # "Outdoor 2Q: more DAgger worlds")

@@ -9,4 +9,5 @@ env:
   n_agents: 2
   failure_prob: 0.0
 demos:
-  margin: 0.2   # the DAgger teacher's turn margin: 0.2 is best outdoors (RESULTS, session 6)
+  orders: position   # the teacher of outdoor2q (RESULTS, session 8)
+  margin: 0.3

@@ -76,12 +76,17 @@ class CoveragePlanner(Guidance):
             "position" they do not, and the plans are faster even once (64 worlds of seed
             999, dynamics mode, "step" / "event": indoor 2Q 7.2 / 6.8 s against 8.1 / 7.0 s
             at margin 0.1; outdoor 2Q 19.9 / 18.8 s against 20.2 / 19.0 s at 0.2).
+        axis_hold: s by which the other advance axis must be estimated faster than the
+            area's own (the axis a quad at rest at the area's centre would take) to be
+            chosen. Replanning every step, near-equal estimates switch the axis back and
+            forth (indoor 2Q: in 3.5 % of the steps; 0 with 1 s, at the same 6.9 s).
     """
 
     REPLAN = ("event", "step", "split")
 
     def __init__(self, cfg: RunwayConfig, margin: float = 0.1, backoff: float = 0.05,
-                 replan: str = "event", fault_tolerant: bool = True, orders: str = "all"):
+                 replan: str = "event", fault_tolerant: bool = True, orders: str = "all",
+                 axis_hold: float = 0.0):
         super().__init__(cfg)
         if not 0 <= margin < 0.5:
             raise ValueError(f"margin must lie in [0, 0.5), got {margin!r}")
@@ -95,7 +100,11 @@ class CoveragePlanner(Guidance):
         self.margin, self.backoff, self.replan = float(margin), float(backoff), replan
         if orders not in ORDERS:
             raise ValueError(f"orders must be one of {ORDERS}, got {orders!r}")
+        if not axis_hold >= 0:
+            raise ValueError(f"axis_hold must be >= 0 s, got {axis_hold!r}")
         self.fault_tolerant, self.orders = bool(fault_tolerant), orders
+        self.axis_bias = 0.0 if axis_hold == 0 else float(axis_hold) * (
+            1.0 if self._area_axis() == 1 else -1.0)
         self._boxes = tile_boxes(self.edges_x, self.edges_y)
         self.plan: SweepPlan | None = None
         self.n_plans = 0  # planning events so far (worlds planned, summed)
@@ -120,7 +129,7 @@ class CoveragePlanner(Guidance):
         new = plan_sweeps(pending[sub].view(-1, c.tiles_long, c.tiles_wide), pos[sub],
                           vel[sub], alive[sub], self.edges_x.to(pos), self.edges_y.to(pos),
                           a_max=c.accel_max, v_max=c.vel_max, margin=self.margin,
-                          regions=keep, orders=self.orders)
+                          regions=keep, orders=self.orders, axis_bias=self.axis_bias)
         self.n_plans += int(sub.numel())
         old = self.plan if self.plan is not None else _blank_like(new, b)
         for name in _FIELDS:
@@ -128,6 +137,16 @@ class CoveragePlanner(Guidance):
         self.plan = old
         self.idx[sub] = 0
         self.done_before[sub] = False
+
+    def _area_axis(self) -> int:
+        """The advance axis of one quad at rest at the area's centre, all tiles pending."""
+        c = self.cfg
+        pending = self.mask.view(1, c.tiles_long, c.tiles_wide)
+        centre = torch.zeros(1, 1, 2)
+        plan = plan_sweeps(pending, centre, centre, torch.ones(1, 1, dtype=torch.bool),
+                           self.edges_x, self.edges_y, a_max=c.accel_max, v_max=c.vel_max,
+                           margin=self.margin)
+        return int(plan.axis[0])
 
     # ---------------------------------------------------------------- control
     def control(self, td: TensorDictBase, pos, vel, path, fresh) -> torch.Tensor:

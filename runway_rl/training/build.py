@@ -101,11 +101,11 @@ def make_replay(cfg: DictConfig, run_dir: Path, resume: bool):
 
 def demonstrator_kwargs(d) -> dict:
     """Constructor arguments of the demonstrating guidance from the ``demos`` group (the
-    planner's replanning mode, turn margin, fault tolerance and quad orders; none for the others)."""
+    planner's replanning mode, turn margin, fault tolerance, quad orders and axis hold; none for the others)."""
     if d.guidance != "planner":
         return {}
     return {"replan": d.replan, "margin": d.margin, "fault_tolerant": d.fault_tolerant,
-            "orders": d.orders}
+            "orders": d.orders, "axis_hold": d.axis_hold}
 
 
 def make_demos(cfg: DictConfig, env_cfg: RunwayConfig, builder: TransitionBuilder,

@@ -58,6 +58,7 @@ class DemosConfig:
     margin: float = 0.1  # planner only: fraction of a tile its turns go past the extreme tiles
     fault_tolerant: bool = True  # planner only: False = no new split at a failure, no helping
     orders: str = "all"  # planner only: quad orders along the stripes, "all" | "position"
+    axis_hold: float = 0.0  # planner only: s the other advance axis must win by (CoveragePlanner)
     worlds: int = 256  # B worlds flown in parallel
     steps: int = 600  # world-steps per world (episodes restart as they finish)
     noise: float = 0.0  # Gaussian noise on the demonstrator's commands, std / a_max

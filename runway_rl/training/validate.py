@@ -125,6 +125,7 @@ def validate_demos(cfg: DictConfig) -> None:
     _need(0.0 <= d.margin < 0.5, "demos.margin", "must lie in [0, 0.5)", d.margin)
     _need(d.orders in ("all", "position"), "demos.orders", "must be 'all' or 'position'",
           d.orders)
+    _need(d.axis_hold >= 0, "demos.axis_hold", "must be >= 0 (s)", d.axis_hold)
     _need(d.fault_tolerant or d.replan != "step", "demos.fault_tolerant",
           "false needs demos.replan 'split' or 'event'", d.fault_tolerant)
     _need(d.worlds >= 1, "demos.worlds", "must be >= 1", d.worlds)
