@@ -243,3 +243,32 @@ def test_dagger_round_pairs_sample_as_one_concatenated_dataset():
     assert not torch.equal(obs16, obs)  # it did round
     with pytest.raises(ValueError, match="3 observations but 2 labels"):
         data.add(torch.zeros(3, 5), torch.zeros(2, 2))
+
+
+def test_dagger_keeps_the_fastest_of_the_most_successful_actors(monkeypatch):
+    """Rounds 5-7 fly the actor alone (beta 0) and score the fit before them: round 6's
+    flights are the fastest but solve fewer, so the weights round 7 flew (as successful
+    as round 5's, and faster) are the ones kept."""
+    from runway_rl.d4pg.networks import policy_parts
+    from runway_rl.demos import dagger
+
+    cfg = preset("indoor", tiles_long=2, tiles_wide=2, max_steps=30)
+    env = RunwayInspectionEnv(cfg, batch_size=1)
+    torch.manual_seed(0)
+    actor = make_actor(env.obs_dim, env.agent_action_spec, hidden=(16,))
+    first = next(policy_parts(actor)[0].parameters())
+    scores = iter([(1.0, 9.0)] * 5 + [(1.0, 4.0), (0.99, 3.0), (1.0, 3.5)])
+    seen = []
+
+    def fake_round(actor_, pilot, env_, beta, gen):
+        seen.append(first.detach().clone())  # the weights this round's flights score
+        success, solve_s = next(scores)
+        return torch.randn(4, env.obs_dim), torch.zeros(4, 2), success, solve_s
+
+    monkeypatch.setattr(dagger, "fly_round", fake_round)
+    hist = dagger.dagger_pretrain(actor, cfg, "greedy", rounds=7, worlds=2, fit_steps=3,
+                                  batch_size=4, seed=0)
+    assert [h["beta"] for h in hist][5:] == [0.0, 0.0, 0.0]
+    assert [h["flight_solve_s"] for h in hist][5:] == [4.0, 3.0, 3.5]
+    assert not torch.equal(seen[5], seen[7])  # the fits moved the weights
+    assert torch.equal(first.detach(), seen[7])

@@ -8,8 +8,9 @@ working quad with the guidance's command, adds the pairs to one growing dataset 
 fits the actor to it (squared error / a_max², Adam, learning rate decaying to a tenth over
 all rounds on a cosine). A round's flights with beta = 0 score the actor of the round
 before on fresh worlds; one last flight scores the last fit, and the actor ends with the
-best-scoring weights (the fit's result oscillates from round to round, as D4PG's does
-between evaluations). The guidance must be a function
+best-scoring weights: most flights solved, then the fastest (the fit's result oscillates
+from round to round, as D4PG's does between evaluations; with two quads indoors several
+rounds solve every flight and the later ones fly ~1 s faster). The guidance must be a function
 of the state the policy observes (greedy, or the planner with ``replan="step"``); its
 delay compensation reads the env's delay line (the commands actually sent), not its
 own record: a label computed from the commands the guidance *would* have sent predicts
@@ -49,10 +50,10 @@ def label_with(guidance: Guidance, env: RunwayInspectionEnv, td: TensorDict) -> 
 
 
 def fly_round(actor, guidance: Guidance, env: RunwayInspectionEnv, beta: float,
-              generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor, float]:
+              generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor, float, float]:
     """One round: (observations [N, O], labels [N, 2], success rate of the round's
-    episodes). Each world flies one episode under the guidance (probability beta) or
-    the actor."""
+    episodes, their mean solve time s over the solved ones, inf if none). Each world
+    flies one episode under the guidance (probability beta) or the actor."""
     b, q = env.n_worlds, env.n_agents
     expert = (torch.rand(b, generator=generator) < beta).view(b, 1, 1)
     guidance.reset()
@@ -61,6 +62,7 @@ def fly_round(actor, guidance: Guidance, env: RunwayInspectionEnv, beta: float,
         td = env.reset()
         running = torch.ones(b, dtype=torch.bool)
         solved = torch.zeros(b, dtype=torch.bool)
+        steps = torch.zeros(b)
         for _ in range(env.cfg.max_steps):
             label = label_with(guidance, env, td)
             mine = actor(td.clone()).get(ACTION)
@@ -69,13 +71,15 @@ def fly_round(actor, guidance: Guidance, env: RunwayInspectionEnv, beta: float,
             labels.append(label[keep])
             td.set(ACTION, torch.where(expert, label, mine))
             nxt = env.step(td).get("next")
+            steps += running.float()
             done = nxt.get("done").reshape(b)
             solved |= running & nxt.get("terminated").reshape(b)
             running &= ~done
             td = nxt
             if not bool(running.any()):
                 break
-    return torch.cat(obs), torch.cat(labels), float(solved.float().mean())
+    time_s = float(steps[solved].mean()) * env.cfg.dt if bool(solved.any()) else float("inf")
+    return torch.cat(obs), torch.cat(labels), float(solved.float().mean()), time_s
 
 
 class RoundPairs:
@@ -158,7 +162,10 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
     pilot = make_guidance(guidance, env_cfg, **guidance_kwargs)
     data = RoundPairs(torch.bfloat16 if use_bf16 else torch.float32)
     history = []
-    best = (-1.0, None)  # (flight success, weights) of the best actor flown alone
+    # (flight success, −solve time, weights) of the best actor flown alone: the most
+    # successful, the fastest among equally successful ones (several rounds often solve
+    # every flight; the later fits flew 1 s faster indoors with two quads)
+    best = (-1.0, -float("inf"), None)
     t0 = time.perf_counter()
     for r in range(rounds + 1):
         if should_stop is not None and should_stop():
@@ -166,12 +173,12 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
             break
         beta = 1.0 if r == 0 else 0.0 if r == rounds else max(0.0, 0.5 - 0.1 * r)
         env = RunwayInspectionEnv(env_cfg, batch_size=worlds, seed=seed + 1000 * r)
-        o, a, success = fly_round(actor, pilot, env, beta, gen)
-        if beta == 0.0 and success > best[0]:
-            best = (success, copy.deepcopy(mlp.state_dict()))
+        o, a, success, solve_s = fly_round(actor, pilot, env, beta, gen)
+        if beta == 0.0 and (success, -solve_s) > best[:2]:
+            best = (success, -solve_s, copy.deepcopy(mlp.state_dict()))
         if r == rounds:  # the last flight only scores the last fit
             history.append({"round": r, "beta": beta, "flight_success": success,
-                            "seconds": time.perf_counter() - t0})
+                            "flight_solve_s": solve_s, "seconds": time.perf_counter() - t0})
             break
         data.add(o, a)
         del o, a
@@ -187,12 +194,12 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
             sched.step()
         history.append({"round": r, "beta": beta, "data": len(data), "bf16": use_bf16,
                         "loss": float(loss.detach()), "flight_success": success,
-                        "seconds": time.perf_counter() - t0})
-        log.info("DAgger round %d (beta %.1f): %d pairs, loss %.4f, round's flights %.0f %% "
-                 "solved, %.0f s", r, beta, len(data), history[-1]["loss"],
-                 100 * success, history[-1]["seconds"])
-    if best[1] is not None:
-        mlp.load_state_dict(best[1])
-        log.info("DAgger: kept the actor whose flights solved %.0f %% (last fit: %.0f %%)",
-                 100 * best[0], 100 * history[-1]["flight_success"])
+                        "flight_solve_s": solve_s, "seconds": time.perf_counter() - t0})
+        log.info("DAgger round %d (beta %.1f): %d pairs, loss %.4f, round's flights %.1f %% "
+                 "solved in %.2f s, %.0f s", r, beta, len(data), history[-1]["loss"],
+                 100 * success, solve_s, history[-1]["seconds"])
+    if best[2] is not None:
+        mlp.load_state_dict(best[2])
+        log.info("DAgger: kept the actor whose flights solved %.1f %% in %.2f s (last fit: "
+                 "%.1f %%)", 100 * best[0], -best[1], 100 * history[-1]["flight_success"])
     return history
