@@ -15,6 +15,9 @@ demos:
   # of seed 999) and its clone flew 11.5 s; with the kept order 9.3 s (RESULTS, session 8).
   orders: position
   margin: 0.3   # the DAgger teacher's turn margin: 0.3 is best with the kept order
+  # and keeps the area's advance axis unless the other is 1 s faster: near-equal estimates
+  # switched it in 3.5 % of the steps (0 with the hold, the teacher as fast)
+  axis_hold: 1.0
   # twice the default DAgger worlds per round: 11.5 / 11.7 s against 12.6 / 12.5 s with 256
   # (seeds 0 / 1; RESULTS, "Outdoor 2Q: 512 DAgger worlds")
   dagger_worlds: 512
