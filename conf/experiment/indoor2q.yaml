@@ -12,7 +12,7 @@ env:
 demos:
   # The teacher keeps the quads' order along the stripes: replanning every step over every
   # order, it swapped the quads' regions back and forth (8.1 s; kept order 6.9 s, 64 worlds
-  # of seed 999) and its clone flew 11.5 s; with the kept order 9.3 s (RESULTS, session 8).
+  # of seed 999) and its clone flew 11.5 s; with the kept order 7.8 s (RESULTS, session 8).
   orders: position
   margin: 0.3   # the DAgger teacher's turn margin: 0.3 is best with the kept order
   # and keeps the area's advance axis unless the other is 1 s faster: near-equal estimates

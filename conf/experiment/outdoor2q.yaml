@@ -9,7 +9,7 @@ env:
   failure_window: 30.0
 demos:
   # The teacher keeps the quads' order along the stripes (no region swaps when it replans
-  # every step): its clone flies 22.0 s, 25.7 s with quad 0 failing at 20 s, against 24.4 /
+  # every step): its clone flies 21.2 s, 24.4 s with quad 0 failing at 20 s, against 24.4 /
   # 30.4 s over every order (RESULTS, session 8); margin 0.3 is best with the kept order.
   orders: position
   margin: 0.3
