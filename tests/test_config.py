@@ -107,6 +107,7 @@ def test_presets_follow_the_paper():
     ("algo.v_max=-1.0", "algo.v_max"),
     ("demos.margin=0.5", "demos.margin must lie in [0, 0.5)"),
     ("demos.replan=always", "demos.replan must be 'step', 'split' or 'event'"),
+    ("demos.axis_hold=-1", "demos.axis_hold must be >= 0"),
     ("demos.fault_tolerant=false", "demos.fault_tolerant false needs demos.replan"),
 ])
 def test_bad_values_fail_naming_the_key(override, key):

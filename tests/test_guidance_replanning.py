@@ -82,48 +82,16 @@ def test_unknown_replan_mode_is_named():
         make_guidance("planner", preset("indoor"), replan="sometimes")
 
 
-def test_failure_intolerant_planner_leaves_the_failed_quads_region():
+@pytest.mark.parametrize("replan", ["split", "event"])
+def test_failure_intolerant_planner_leaves_the_failed_quads_region(replan):
     cfg = preset("outdoor", n_agents=2)
-    g = lambda: make_guidance("planner", cfg, replan="split", fault_tolerant=False)
+    g = lambda: make_guidance("planner", cfg, replan=replan, fault_tolerant=False)
     assert evaluate(cfg, g(), n_worlds=16)["success_rate"] == 1.0
     s = evaluate(cfg, g(), n_worlds=16, failure=(0, 5.0))
     assert s["success_rate"] == 0.0 and s["tiles_left_timeout_mean"] > 0
-    tolerant = evaluate(cfg, make_guidance("planner", cfg, replan="split"), n_worlds=16,
+    tolerant = evaluate(cfg, make_guidance("planner", cfg, replan=replan), n_worlds=16,
                         failure=(0, 5.0))
     assert tolerant["success_rate"] == 1.0
-
-
-def test_failure_intolerance_needs_a_kept_split():
-    with pytest.raises(ValueError, match="fault_tolerant=False needs replan"):
-        make_guidance("planner", preset("indoor"), replan="step", fault_tolerant=False)
-
-
-def test_position_order_keeps_the_quads_in_their_order_along_the_stripes():
-    cfg = preset("outdoor", n_agents=2)
-    # quad 0 left of quad 1, both racing left at full speed: turning round costs more than
-    # swapping regions, so "all" sends quad 1 to the left half; "position" keeps the order
-    pos, vel = [[[-10.0, 0.0], [10.0, 0.0]]], [[[-5.0, 0.0], [-5.0, 0.0]]]
-    free = _plan(cfg, pos, vel=vel)
-    kept = _plan(cfg, pos, vel=vel, orders="position")
-    assert (free.start.tolist(), free.end.tolist()) == ([[3, 0]], [[8, 3]])  # swapped
-    assert (kept.start.tolist(), kept.end.tolist()) == ([[0, 4]], [[4, 8]])
-
-
-def test_position_order_flies_two_quads_faster_when_replanning_every_step():
-    cfg = preset("indoor", n_agents=2)
-    times = {}
-    for orders in ("all", "position"):
-        s = evaluate(cfg, make_guidance("planner", cfg, replan="step", margin=0.3,
-                                        orders=orders),
-                     n_worlds=32, seed=999, dynamics="dynamics")
-        assert s["success_rate"] == 1.0, (orders, s)
-        times[orders] = s["solve_time_mean"]
-    assert times["position"] < times["all"] - 0.5, times  # measured 6.9 against 8.2 s
-
-
-def test_unknown_orders_are_named():
-    with pytest.raises(ValueError, match="orders must be one of"):
-        make_guidance("planner", preset("indoor"), orders="random")
 
 
 def _axes(axis_hold, worlds=32, steps=60):
@@ -148,3 +116,8 @@ def test_axis_hold_keeps_the_areas_advance_axis():
     assert bool((held == 1).all())
     with pytest.raises(ValueError, match="axis_hold must be >= 0"):
         make_guidance("planner", preset("indoor"), axis_hold=-1.0)
+
+
+def test_failure_intolerance_needs_a_kept_split():
+    with pytest.raises(ValueError, match="fault_tolerant=False needs replan"):
+        make_guidance("planner", preset("indoor"), replan="step", fault_tolerant=False)

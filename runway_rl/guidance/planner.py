@@ -65,10 +65,12 @@ class CoveragePlanner(Guidance):
             split swaps the quads' regions back and forth mid-flight, which this
             removes (indoor 2Q 7.4 s against 8.1 s for "step" and 7.0 s for "event",
             64 worlds of seed 999, dynamics mode; one quad: as "step").
-        fault_tolerant: False makes the failure-intolerant planner: no new split when a
-            quad fails, and a quad done with its own region holds its position instead of
-            helping — the failed quad's tiles stay pending (needs replan "event" or
-            "split"; with "step" the split is always the working quads').
+        fault_tolerant: False makes the failure-intolerant planner: it splits the area
+            as if every quad worked and never anew when one fails, and a quad done with its
+            own region holds its position instead of helping — the failed quad's tiles stay
+            pending. Needs replan "event" or "split": replanning every step re-splits what
+            is left, so the working quad takes over the failed one's lanes bit by bit
+            (measured: 75 % of 16 outdoor 2Q flights with quad 0 failing at 5 s finished).
         orders: "all" tries every order of the quads along the stripes (Q <= 3) and keeps
             the one of least estimated makespan; "position" keeps the quads' order along
             the advance axis. Replanning every step with "all", two quads swap regions back
@@ -94,14 +96,14 @@ class CoveragePlanner(Guidance):
             raise ValueError(f"backoff must lie in [0, 1), got {backoff!r}")
         if replan not in self.REPLAN:
             raise ValueError(f"replan must be one of {self.REPLAN}, got {replan!r}")
-        if not fault_tolerant and replan == "step":
-            raise ValueError("fault_tolerant=False needs replan 'event' or 'split' (replanning "
-                             "every step always splits the area among the working quads)")
         self.margin, self.backoff, self.replan = float(margin), float(backoff), replan
         if orders not in ORDERS:
             raise ValueError(f"orders must be one of {ORDERS}, got {orders!r}")
         if not axis_hold >= 0:
             raise ValueError(f"axis_hold must be >= 0 s, got {axis_hold!r}")
+        if not fault_tolerant and replan == "step":
+            raise ValueError("fault_tolerant=False needs replan 'event' or 'split' (replanning "
+                             "every step re-splits what is left among the quads)")
         self.fault_tolerant, self.orders = bool(fault_tolerant), orders
         self.axis_bias = 0.0 if axis_hold == 0 else float(axis_hold) * (
             1.0 if self._area_axis() == 1 else -1.0)
@@ -159,10 +161,11 @@ class CoveragePlanner(Guidance):
         replan = fresh | failed
         if self.plan is None or self.replan == "step":
             replan = torch.ones_like(replan)
+        share = alive if self.fault_tolerant else torch.ones_like(alive)  # who gets lanes
         if replan.any():
-            self._replan(replan, pending, pos, vel, alive)
+            self._replan(replan, pending, pos, vel, share)
         if self.replan == "split" and not bool(replan.all()):
-            self._replan(~replan, pending, pos, vel, alive, regions=True)
+            self._replan(~replan, pending, pos, vel, share, regions=True)
         p = self.plan
         ax = p.axis.view(b, 1).expand(b, q)
         pa = torch.where(ax == 0, pos[..., 0], pos[..., 1])

@@ -56,7 +56,7 @@ class DemosConfig:
     guidance: str | None = None  # None: no demonstrations; planner | greedy | zigzag
     replan: str = "step"  # planner only: "step" (receding horizon) | "split" | "event"
     margin: float = 0.1  # planner only: fraction of a tile its turns go past the extreme tiles
-    fault_tolerant: bool = True  # planner only: False = no new split at a failure, no helping
+    fault_tolerant: bool = True  # planner only: False = splits as if all worked, no helping
     orders: str = "all"  # planner only: quad orders along the stripes, "all" | "position"
     axis_hold: float = 0.0  # planner only: s the other advance axis must win by (CoveragePlanner)
     worlds: int = 256  # B worlds flown in parallel
