@@ -99,12 +99,15 @@ trainer:
   updates_per_frame: 0.03125
   checkpoint_every: 5000
   learner_threads: 1
-  progress: false
+  progress: true
   max_frames: -1
 demos:
   guidance: planner
   replan: step
   margin: 0.2
+  fault_tolerant: true
+  orders: all
+  axis_hold: 0.0
   worlds: 256
   steps: 600
   noise: 0.0
