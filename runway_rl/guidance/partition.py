@@ -17,8 +17,7 @@ Regions: every working quad gets a contiguous run of lanes. The split minimises 
 largest estimated completion time (approach from the quad's predicted state + one leg
 per lane) by dynamic programming over split points, for each order of the quads along
 the stripes (all orders for Q <= 3, else sorted by position; or always by position),
-both advance axes and,
-per region, both sweep directions and starting extremes.
+both advance axes and, per region, both sweep directions and starting extremes.
 """
 
 from __future__ import annotations
