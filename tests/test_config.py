@@ -106,9 +106,10 @@ def test_presets_follow_the_paper():
     ("eval.select=last", "eval.select"),
     ("algo.v_max=-1.0", "algo.v_max"),
     ("demos.margin=0.5", "demos.margin must lie in [0, 0.5)"),
-    ("demos.replan=always", "demos.replan must be 'step', 'split' or 'event'"),
+    ("demos.replan=always", "demos.replan must be one of ['event', 'step']"),
+    ("demos.orders=random", "demos.orders must be one of ['all', 'position']"),
     ("demos.axis_hold=-1", "demos.axis_hold must be >= 0"),
-    ("demos.fault_tolerant=false", "demos.fault_tolerant false needs demos.replan"),
+    ("demos.fault_tolerant=false", "demos.fault_tolerant false needs demos.replan=event"),
 ])
 def test_bad_values_fail_naming_the_key(override, key):
     cfg = _compose(override)

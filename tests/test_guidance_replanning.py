@@ -1,6 +1,5 @@
-"""The planner's replanning modes ("split" keeps the regions of the last event — episode
-start, a failure — and replans only the sweeps inside them), its quad orders and its
-failure-intolerant variant."""
+"""The planner's replanning: its regions between events, its quad orders, the axis hold and
+its failure-intolerant variant."""
 
 import pytest
 import torch
@@ -13,7 +12,7 @@ from runway_rl.guidance import make_guidance
 from runway_rl.guidance.partition import plan_sweeps
 
 
-def _plan(cfg, pos, regions=None, orders="all", vel=None):
+def _plan(cfg, pos, orders="all", vel=None):
     ex, ey = tile_edges(cfg.length, cfg.width, cfg.tiles_long, cfg.tiles_wide,
                         dtype=torch.float32)
     pos = torch.tensor(pos, dtype=torch.float32)
@@ -22,21 +21,7 @@ def _plan(cfg, pos, regions=None, orders="all", vel=None):
     vel = torch.zeros_like(pos) if vel is None else torch.tensor(vel, dtype=torch.float32)
     return plan_sweeps(pending, pos, vel, torch.ones(b, q, dtype=torch.bool),
                        ex, ey, a_max=cfg.accel_max, v_max=cfg.vel_max, margin=0.1,
-                       regions=regions, orders=orders)
-
-
-def test_kept_regions_survive_the_quads_swapping_places():
-    cfg = preset("outdoor", n_agents=2)
-    first = _plan(cfg, [[[-50.0, 0.0], [50.0, 0.0]]])
-    assert (first.start.tolist(), first.end.tolist()) == ([[0, 4]], [[4, 8]])
-    swapped = [[[50.0, 0.0], [-50.0, 0.0]]]
-    assert _plan(cfg, swapped).start.tolist() == [[4, 0]]  # a new split follows the quads
-    kept = _plan(cfg, swapped, regions=first)
-    assert (kept.axis.tolist(), kept.start.tolist(), kept.end.tolist()) == ([0], [[0, 4]],
-                                                                           [[4, 8]])
-    # the sweeps are planned anew: quad 0 now starts its region from the right-hand end
-    assert kept.g[0, 0, 0].item() == pytest.approx(0.0)
-    assert kept.sigma.tolist() == [[-1.0, 1.0]]
+                       orders=orders)
 
 
 def _fly(replan, steps, fail_step=None, worlds=8):
@@ -55,8 +40,8 @@ def _fly(replan, steps, fail_step=None, worlds=8):
     return regions
 
 
-def test_split_mode_keeps_the_regions_until_a_quad_fails():
-    regions = _fly("split", 60, fail_step=40)
+def test_event_mode_keeps_the_regions_until_a_quad_fails():
+    regions = _fly("event", 60, fail_step=40)
     axis0, start0, end0 = regions[0]
     for axis, start, end in regions[:40]:  # no failure yet: the first plan's regions
         assert torch.equal(axis, axis0) and torch.equal(start, start0)
@@ -66,30 +51,18 @@ def test_split_mode_keeps_the_regions_until_a_quad_fails():
     assert not torch.equal(regions[41][1], start0)
 
 
-def test_split_flies_two_quads_faster_than_receding():
-    cfg = preset("indoor", n_agents=2)
-    times = {}
-    for replan in ("step", "split"):
-        s = evaluate(cfg, make_guidance("planner", cfg, replan=replan, margin=0.1),
-                     n_worlds=32, seed=999, dynamics="dynamics")
-        assert s["success_rate"] == 1.0, (replan, s)
-        times[replan] = s["solve_time_mean"]
-    assert times["split"] < times["step"] - 0.3, times  # measured 7.4 against 8.1 s (64 worlds)
-
-
 def test_unknown_replan_mode_is_named():
     with pytest.raises(ValueError, match="replan must be one of"):
         make_guidance("planner", preset("indoor"), replan="sometimes")
 
 
-@pytest.mark.parametrize("replan", ["split", "event"])
-def test_failure_intolerant_planner_leaves_the_failed_quads_region(replan):
+def test_failure_intolerant_planner_leaves_the_failed_quads_region():
     cfg = preset("outdoor", n_agents=2)
-    g = lambda: make_guidance("planner", cfg, replan=replan, fault_tolerant=False)
+    g = lambda: make_guidance("planner", cfg, replan="event", fault_tolerant=False)
     assert evaluate(cfg, g(), n_worlds=16)["success_rate"] == 1.0
     s = evaluate(cfg, g(), n_worlds=16, failure=(0, 5.0))
     assert s["success_rate"] == 0.0 and s["tiles_left_timeout_mean"] > 0
-    tolerant = evaluate(cfg, make_guidance("planner", cfg, replan=replan), n_worlds=16,
+    tolerant = evaluate(cfg, make_guidance("planner", cfg, replan="event"), n_worlds=16,
                         failure=(0, 5.0))
     assert tolerant["success_rate"] == 1.0
 
@@ -118,6 +91,6 @@ def test_axis_hold_keeps_the_areas_advance_axis():
         make_guidance("planner", preset("indoor"), axis_hold=-1.0)
 
 
-def test_failure_intolerance_needs_a_kept_split():
+def test_failure_intolerance_needs_event_replanning():
     with pytest.raises(ValueError, match="fault_tolerant=False needs replan"):
         make_guidance("planner", preset("indoor"), replan="step", fault_tolerant=False)

@@ -189,15 +189,12 @@ def _best_split(cost: torch.Tensor, alive: torch.Tensor, pos_a: torch.Tensor,
 def plan_sweeps(pending: torch.Tensor, pos: torch.Tensor, vel: torch.Tensor,
                 alive: torch.Tensor, edges_x: torch.Tensor, edges_y: torch.Tensor, *,
                 a_max: float, v_max: float, margin: float,
-                regions: SweepPlan | None = None, orders: str = "all",
-                axis_bias: float = 0.0) -> SweepPlan:
+                orders: str = "all", axis_bias: float = 0.0) -> SweepPlan:
     """Plan every world's sweeps.
 
     pending [B, S_L, S_W] bool (tiles still to inspect); pos, vel [B, Q, 2] (m, m/s),
     the quads' predicted states; alive [B, Q]; margin: fraction of a tile by which the
-    oscillation axis goes past the extreme tiles' inner edges. regions: a plan whose
-    advance axis and regions (``axis``, ``start``, ``end``) to keep — only the sweeps
-    inside them (direction, starting extreme, turning points) are planned anew. orders:
+    oscillation axis goes past the extreme tiles' inner edges. orders:
     "all" tries every order of the quads along the stripes (Q <= 3), "position" only the
     order of their positions along the advance axis (the quads' regions never swap while
     they keep their order: see ``CoveragePlanner``). axis_bias (s): advance along y
@@ -212,12 +209,9 @@ def plan_sweeps(pending: torch.Tensor, pos: torch.Tensor, vel: torch.Tensor,
         cost, variant, first, last = _region_costs(
             ln, pos[..., axis], vel[..., axis], pos[..., 1 - axis], vel[..., 1 - axis],
             a_max, v_max)
-        if regions is None:
-            span, cuts = _best_split(cost, alive, pos[..., axis], orders)
-        else:  # the kept regions (those of the other axis are dropped by _select below)
-            span, cuts = None, (regions.start.clamp_max(ln.n), regions.end.clamp_max(ln.n))
+        span, cuts = _best_split(cost, alive, pos[..., axis], orders)
         cands.append((span, ln, variant, first, last, cuts))
-    use_y = (cands[1][0] < cands[0][0] + axis_bias) if regions is None else regions.axis == 1
+    use_y = cands[1][0] < cands[0][0] + axis_bias
     plans = [_turning_points(*c[1:], q, a_max, v_max) for c in cands]
     return _select(plans[0], plans[1], use_y)
 

@@ -59,18 +59,14 @@ class CoveragePlanner(Guidance):
             the plan; "step" replans every step from the current state (receding
             horizon: no state kept between steps but the delay line of sent commands,
             so the command is a function of what the quads' observations hold; ~1 s
-            slower indoors, 3 s outdoors, and 4x the compute per step); "split" keeps
-            the regions (advance axis and each quad's lanes) of the last event and
-            replans the sweeps inside them every step — with two quads the receding
-            split swaps the quads' regions back and forth mid-flight, which this
-            removes (indoor 2Q 7.4 s against 8.1 s for "step" and 7.0 s for "event",
-            64 worlds of seed 999, dynamics mode; one quad: as "step").
+            slower indoors, 3 s outdoors, and 4x the compute per step; see ``orders``
+            for two quads).
         fault_tolerant: False makes the failure-intolerant planner: it splits the area
-            as if every quad worked and never anew when one fails, and a quad done with its
-            own region holds its position instead of helping — the failed quad's tiles stay
-            pending. Needs replan "event" or "split": replanning every step re-splits what
-            is left, so the working quad takes over the failed one's lanes bit by bit
-            (measured: 75 % of 16 outdoor 2Q flights with quad 0 failing at 5 s finished).
+            when the episode starts and never anew when a quad fails, and a quad done with
+            its own region holds its position instead of helping — the failed quad's tiles
+            stay pending. Needs replan "event": replanning every step re-splits what is left,
+            so the working quad takes over the failed one's lanes bit by bit (measured:
+            75 % of 16 outdoor 2Q flights with quad 0 failing at 5 s finished).
         orders: "all" tries every order of the quads along the stripes (Q <= 3) and keeps
             the one of least estimated makespan; "position" keeps the quads' order along
             the advance axis. Replanning every step with "all", two quads swap regions back
@@ -84,7 +80,7 @@ class CoveragePlanner(Guidance):
             forth (indoor 2Q: in 3.5 % of the steps; 0 with 1 s, at the same 6.9 s).
     """
 
-    REPLAN = ("event", "step", "split")
+    REPLAN = ("event", "step")
 
     def __init__(self, cfg: RunwayConfig, margin: float = 0.1, backoff: float = 0.05,
                  replan: str = "event", fault_tolerant: bool = True, orders: str = "all",
@@ -102,8 +98,8 @@ class CoveragePlanner(Guidance):
         if not axis_hold >= 0:
             raise ValueError(f"axis_hold must be >= 0 s, got {axis_hold!r}")
         if not fault_tolerant and replan == "step":
-            raise ValueError("fault_tolerant=False needs replan 'event' or 'split' (replanning "
-                             "every step re-splits what is left among the quads)")
+            raise ValueError("fault_tolerant=False needs replan 'event' (replanning every "
+                             "step re-splits what is left among the quads)")
         self.fault_tolerant, self.orders = bool(fault_tolerant), orders
         self.axis_bias = 0.0 if axis_hold == 0 else float(axis_hold) * (
             1.0 if self._area_axis() == 1 else -1.0)
@@ -118,20 +114,15 @@ class CoveragePlanner(Guidance):
         self.prev_alive = torch.ones(b, q, dtype=torch.bool, device=like.device)
         self.plan = None
 
-    def _replan(self, worlds: torch.Tensor, pending: torch.Tensor, pos, vel, alive,
-                regions: bool = False) -> None:
-        """Plan the worlds where worlds [B] is True and splice them into the plan;
-        regions: keep those worlds' advance axis and regions (``plan_sweeps``)."""
+    def _replan(self, worlds: torch.Tensor, pending: torch.Tensor, pos, vel, alive) -> None:
+        """Plan the worlds where worlds [B] is True and splice them into the plan."""
         c = self.cfg
         sub = worlds.nonzero(as_tuple=True)[0]
         b = pending.shape[0]
-        keep = None
-        if regions:
-            keep = SweepPlan(**{n: getattr(self.plan, n)[sub] for n in _FIELDS})
         new = plan_sweeps(pending[sub].view(-1, c.tiles_long, c.tiles_wide), pos[sub],
                           vel[sub], alive[sub], self.edges_x.to(pos), self.edges_y.to(pos),
                           a_max=c.accel_max, v_max=c.vel_max, margin=self.margin,
-                          regions=keep, orders=self.orders, axis_bias=self.axis_bias)
+                          orders=self.orders, axis_bias=self.axis_bias)
         self.n_plans += int(sub.numel())
         old = self.plan if self.plan is not None else _blank_like(new, b)
         for name in _FIELDS:
@@ -161,11 +152,8 @@ class CoveragePlanner(Guidance):
         replan = fresh | failed
         if self.plan is None or self.replan == "step":
             replan = torch.ones_like(replan)
-        share = alive if self.fault_tolerant else torch.ones_like(alive)  # who gets lanes
         if replan.any():
-            self._replan(replan, pending, pos, vel, share)
-        if self.replan == "split" and not bool(replan.all()):
-            self._replan(~replan, pending, pos, vel, share, regions=True)
+            self._replan(replan, pending, pos, vel, alive)
         p = self.plan
         ax = p.axis.view(b, 1).expand(b, q)
         pa = torch.where(ax == 0, pos[..., 0], pos[..., 1])
@@ -203,10 +191,9 @@ class CoveragePlanner(Guidance):
         acc_o, acc_a = self._sweep(p, i, pa, va, po, vo, target, side, need_before, need_after)
         acc = torch.stack([torch.where(ax == 0, acc_a, acc_o),
                            torch.where(ax == 0, acc_o, acc_a)], dim=-1)
-        helping = alive & ~sweeping
         if not self.fault_tolerant:  # done with its region: stop and hold position
-            return torch.where(sweeping.unsqueeze(-1), acc,
-                               fly_to(pos, pos, vel, 0.0, c))
+            return torch.where(sweeping.unsqueeze(-1), acc, fly_to(pos, pos, vel, 0.0, c))
+        helping = alive & ~sweeping
         if helping.any():  # quads done with their sweep help greedily with what is left
             boxes = tuple(t.to(pos.device, pos.dtype) for t in self._boxes)
             aim, _, has = greedy_targets(pos, vel, alive, pending, boxes,

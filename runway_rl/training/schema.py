@@ -54,7 +54,7 @@ class DemosConfig:
     actor clones it where the critic prefers it (Q-filter)."""
 
     guidance: str | None = None  # None: no demonstrations; planner | greedy | zigzag
-    replan: str = "step"  # planner only: "step" (receding horizon) | "split" | "event"
+    replan: str = "step"  # planner only: "step" (receding horizon) | "event"
     margin: float = 0.1  # planner only: fraction of a tile its turns go past the extreme tiles
     fault_tolerant: bool = True  # planner only: False = splits as if all worked, no helping
     orders: str = "all"  # planner only: quad orders along the stripes, "all" | "position"

@@ -113,21 +113,21 @@ def validate_config(cfg: DictConfig) -> RunwayConfig:
 
 def validate_demos(cfg: DictConfig) -> None:
     """Checks of the ``demos`` group (only when a demonstrator is set)."""
-    from runway_rl.guidance import GUIDANCES
+    from runway_rl.guidance import GUIDANCES, CoveragePlanner
+    from runway_rl.guidance.partition import ORDERS
 
     d = cfg.demos
     if d.guidance is None:
         return
     _need(d.guidance in GUIDANCES, "demos.guidance", f"must be null or one of "
           f"{sorted(GUIDANCES)}", d.guidance)
-    _need(d.replan in ("step", "event", "split"), "demos.replan",
-          "must be 'step', 'split' or 'event'", d.replan)
+    _need(d.replan in CoveragePlanner.REPLAN, "demos.replan",
+          f"must be one of {list(CoveragePlanner.REPLAN)}", d.replan)
     _need(0.0 <= d.margin < 0.5, "demos.margin", "must lie in [0, 0.5)", d.margin)
-    _need(d.orders in ("all", "position"), "demos.orders", "must be 'all' or 'position'",
-          d.orders)
+    _need(d.orders in ORDERS, "demos.orders", f"must be one of {list(ORDERS)}", d.orders)
     _need(d.axis_hold >= 0, "demos.axis_hold", "must be >= 0 (s)", d.axis_hold)
-    _need(d.fault_tolerant or d.replan != "step", "demos.fault_tolerant",
-          "false needs demos.replan 'split' or 'event'", d.fault_tolerant)
+    _need(d.fault_tolerant or d.replan == "event", "demos.fault_tolerant",
+          "false needs demos.replan=event", d.fault_tolerant)
     _need(d.worlds >= 1, "demos.worlds", "must be >= 1", d.worlds)
     _need(d.steps >= 1, "demos.steps", "must be >= 1", d.steps)
     _need(d.noise >= 0, "demos.noise", "must be >= 0", d.noise)
