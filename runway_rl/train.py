@@ -26,7 +26,7 @@ from runway_rl.d4pg import annealed_beta
 from runway_rl.evaluation.harness import evaluate
 from runway_rl.training import artifacts, schema  # noqa: F401  (schema registers base_train)
 from runway_rl.training.best_policy import BestPolicy
-from runway_rl.training.build import Run, build_run, demonstrator_kwargs
+from runway_rl.training.build import Run, build_run, demonstrator_kwargs, demos_env_config
 from runway_rl.training.collector import (
     dead_workers,
     default_workers,
@@ -61,7 +61,10 @@ def final_evaluation(actor, env_cfg, cfg: DictConfig) -> dict:
     """The eval.json of a run, keyed as ``python -m runway_rl.evaluate`` keys its results:
     kinematics and dynamics without failures, with random failures as in training when
     the task has them (and in dynamics a failure in every world, any quad, any time in the
-    first 60 s: "any60"), and for Q > 1 with quad 0 failing at 20 s (the paper's flights)."""
+    first 60 s: "any60"), and for Q > 1 with quad 0 failing at 20 s (the paper's flights)
+    and at 10 s (the fast policies' 2-quad flights end near 20 s, so a failure then
+    tells little about fault tolerance: even the failure-intolerant planner finishes 82 %
+    of outdoor 2Q's with quad 0 failing at 20 s, 0 % at 10 s)."""
     return {key: run_evaluation(actor, env_cfg, cfg, cfg.eval.final_n_worlds, m, f)
             for key, (m, f) in final_cases(env_cfg).items()}
 
@@ -75,7 +78,7 @@ def final_cases(env_cfg) -> dict:
         cases += [(m, "random") for m in ("kinematics", "dynamics")]
         cases.append(("dynamics", ("any", 60.0)))
     if env_cfg.n_agents > 1:
-        cases.append(("dynamics", (0, 20.0)))
+        cases += [("dynamics", (0, 20.0)), ("dynamics", (0, 10.0))]
     return {mode_key(m, f): (m, f) for m, f in cases}
 
 
@@ -251,9 +254,9 @@ def pretrain(run: Run, stop: GracefulStop, bar) -> bool:
 
         kwargs = demonstrator_kwargs(d)
         run.state.pretraining = dagger_pretrain(
-            run.actor, run.env_cfg, d.guidance, rounds=d.dagger_rounds, worlds=d.dagger_worlds,
-            fit_steps=d.dagger_fit_steps, batch_size=d.dagger_batch, lr=d.dagger_lr,
-            bf16=d.dagger_bf16, should_stop=lambda: bool(stop.requested),
+            run.actor, demos_env_config(run.env_cfg, d), d.guidance, rounds=d.dagger_rounds,
+            worlds=d.dagger_worlds, fit_steps=d.dagger_fit_steps, batch_size=d.dagger_batch,
+            lr=d.dagger_lr, bf16=d.dagger_bf16, should_stop=lambda: bool(stop.requested),
             seed=d.seed + run.cfg.seed + 1, **kwargs)
         run.learner.target_updater.hard_update()  # the target actor starts from the result
     n = d.pretrain_updates if run.demos is not None else 0

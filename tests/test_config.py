@@ -109,7 +109,8 @@ def test_presets_follow_the_paper():
     ("demos.replan=always", "demos.replan must be one of ['event', 'step']"),
     ("demos.orders=random", "demos.orders must be one of ['all', 'position']"),
     ("demos.axis_hold=-1", "demos.axis_hold must be >= 0"),
-    ("demos.fault_tolerant=false", "demos.fault_tolerant false needs demos.replan=event"),
+    ("demos.failure_prob=1.5", "demos.failure_prob must be null (as in training) or lie in"),
+    ("demos.failure_window=0", "demos.failure_window must be null (as in training) or > 0"),
 ])
 def test_bad_values_fail_naming_the_key(override, key):
     cfg = _compose(override)

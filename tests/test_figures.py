@@ -63,15 +63,15 @@ def test_figures_and_table(results, tmp_path):
     assert modes == ["kinematics", "dynamics", "kinematics, random failures as in training",
                      "dynamics, random failures as in training",
                      "dynamics, a failure in every world (any quad, first 60 s)",
-                     "dynamics, quad 0 fails at 20 s"]
+                     "dynamics, quad 0 fails at 20 s", "dynamics, quad 0 fails at 10 s"]
     # failure-free rows against the paper's 2QN (38.5 s), failure rows against its 2Q (44.7 s)
     sim = COLUMNS.index("paper sim time s")
     assert [(r[0], r[sim]) for r in ours] == [
-        ("outdoor 2QN (no failure)", "38.5")] * 2 + [("outdoor 2Q (failure-tolerant)", "44.7")] * 4
+        ("outdoor 2QN (no failure)", "38.5")] * 2 + [("outdoor 2Q (failure-tolerant)", "44.7")] * 5
     # the planner beside each: the eval.json's, flown on the same worlds
     planner = read_json(results / "outdoor2q" / "eval.json")["baselines"]["planner"]
     key = ["kinematics", "dynamics", "kinematics_failure_random", "dynamics_failure_random",
-           "dynamics_failure_any60s", "dynamics_failure_20s"]
+           "dynamics_failure_any60s", "dynamics_failure_20s", "dynamics_failure_10s"]
     assert [r[COLUMNS.index("planner success %")] for r in ours] == [
         num(100 * planner[k]["success_rate"], 0) for k in key]
     md, _ = write_table(COLUMNS, rows, tmp_path / "table1")

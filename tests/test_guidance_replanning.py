@@ -91,6 +91,32 @@ def test_axis_hold_keeps_the_areas_advance_axis():
         make_guidance("planner", preset("indoor"), axis_hold=-1.0)
 
 
-def test_failure_intolerance_needs_event_replanning():
-    with pytest.raises(ValueError, match="fault_tolerant=False needs replan"):
-        make_guidance("planner", preset("indoor"), replan="step", fault_tolerant=False)
+def test_step_replanning_intolerant_planner_keeps_the_plan_of_the_failure():
+    """Replanning every step while both quads work (the plan follows the state), then,
+    from quad 0's failure at step 40 on, the plan of step 40 unchanged: quad 1 never
+    takes quad 0's region, so the flights cannot finish; the tolerant one finishes all."""
+    cfg = preset("outdoor", n_agents=2, dynamics="dynamics")
+    worlds = 8
+    env = RunwayInspectionEnv(cfg, batch_size=worlds, seed=3)
+    g = make_guidance("planner", cfg, replan="step", orders="position", margin=0.3,
+                      fault_tolerant=False)
+    fail = torch.full((worlds, 2), 10**6, dtype=torch.long)
+    fail[:, 0] = 40
+    td = env.reset(TensorDict({"failure_step": fail}, batch_size=(worlds,)))
+    regions = []
+    for _ in range(60):
+        td = g(td)
+        regions.append((g.plan.start.clone(), g.plan.end.clone()))
+        td = env.step(td).get("next")
+    assert any(not torch.equal(regions[t][0], regions[t + 1][0]) for t in range(39))
+    for start, end in regions[41:]:  # after the failure: the plan of step 40, both regions
+        assert torch.equal(start, regions[40][0]) and torch.equal(end, regions[40][1])
+    assert bool((regions[40][0][:, 0] != regions[40][1][:, 0]).any())  # quad 0 kept its own
+    cfg = preset("outdoor", n_agents=2)
+    kw = {"replan": "step", "orders": "position", "margin": 0.3}
+    intolerant = evaluate(cfg, make_guidance("planner", cfg, fault_tolerant=False, **kw),
+                          n_worlds=16, failure=(0, 5.0))
+    assert intolerant["success_rate"] == 0.0 and intolerant["tiles_left_timeout_mean"] > 1
+    tolerant = evaluate(cfg, make_guidance("planner", cfg, **kw), n_worlds=16,
+                        failure=(0, 5.0))
+    assert tolerant["success_rate"] == 1.0

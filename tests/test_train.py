@@ -38,7 +38,7 @@ def test_cli_run_writes_its_artefacts(tiny_run):
     # the fault-tolerant 2-quad task: without, with random and with a scripted failure
     assert set(ev["results"]) == {"kinematics", "dynamics", "kinematics_failure_random",
                                   "dynamics_failure_random", "dynamics_failure_any60s",
-                                  "dynamics_failure_20s"}
+                                  "dynamics_failure_20s", "dynamics_failure_10s"}
     assert all(r["n_worlds"] == 4 for r in ev["results"].values())
     # before and after the pre-training (one DAgger round), then every 10 updates
     assert [row["updates"] for row in _curve(tiny_run)] == [0, 0, 10, 20]

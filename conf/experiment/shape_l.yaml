@@ -7,3 +7,7 @@ env:
   n_agents: 2
   shape: L
   failure_prob: 0.5
+demos:
+  orders: position   # the teacher and DAgger worlds of outdoor2q (RESULTS, session 8)
+  margin: 0.3
+  dagger_worlds: 1024

@@ -10,7 +10,8 @@ all rounds on a cosine). A round's flights with beta = 0 score the actor of the 
 before on fresh worlds; one last flight scores the last fit, and the actor ends with the
 best-scoring weights: most flights solved, then the fastest (the fit's result oscillates
 from round to round, as D4PG's does between evaluations; with two quads indoors several
-rounds solve every flight and the later ones fly ~1 s faster). The guidance must be a function
+rounds solve every flight and the later ones fly ~1 s faster). A failure-intolerant teacher's
+actors are scored on the flights in which no quad failed. The guidance must be a function
 of the state the policy observes (greedy, or the planner with ``replan="step"``); its
 delay compensation reads the env's delay line (the commands actually sent), not its
 own record: a label computed from the commands the guidance *would* have sent predicts
@@ -50,10 +51,15 @@ def label_with(guidance: Guidance, env: RunwayInspectionEnv, td: TensorDict) -> 
 
 
 def fly_round(actor, guidance: Guidance, env: RunwayInspectionEnv, beta: float,
-              generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor, float, float]:
+              generator: torch.Generator, score_failed: bool = True
+              ) -> tuple[torch.Tensor, torch.Tensor, float, float]:
     """One round: (observations [N, O], labels [N, 2], success rate of the round's
     episodes, their mean solve time s over the solved ones, inf if none). Each world
-    flies one episode under the guidance (probability beta) or the actor."""
+    flies one episode under the guidance (probability beta) or the actor.
+
+    score_failed: False scores only the episodes in which every quad worked to the end
+    (a failure-intolerant teacher is not meant to finish the others; their count varies
+    from round to round by more than the actors differ)."""
     b, q = env.n_worlds, env.n_agents
     expert = (torch.rand(b, generator=generator) < beta).view(b, 1, 1)
     guidance.reset()
@@ -63,10 +69,13 @@ def fly_round(actor, guidance: Guidance, env: RunwayInspectionEnv, beta: float,
         running = torch.ones(b, dtype=torch.bool)
         solved = torch.zeros(b, dtype=torch.bool)
         steps = torch.zeros(b)
+        all_worked = torch.ones(b, dtype=torch.bool)
         for _ in range(env.cfg.max_steps):
             label = label_with(guidance, env, td)
             mine = actor(td.clone()).get(ACTION)
-            keep = running.view(b, 1) & td.get(ALIVE).reshape(b, q)
+            alive = td.get(ALIVE).reshape(b, q)
+            all_worked &= ~running | alive.all(-1)
+            keep = running.view(b, 1) & alive
             obs.append(td.get(OBS)[keep])
             labels.append(label[keep])
             td.set(ACTION, torch.where(expert, label, mine))
@@ -78,8 +87,11 @@ def fly_round(actor, guidance: Guidance, env: RunwayInspectionEnv, beta: float,
             td = nxt
             if not bool(running.any()):
                 break
+    scored = torch.ones_like(all_worked) if score_failed else all_worked
+    solved &= scored
     time_s = float(steps[solved].mean()) * env.cfg.dt if bool(solved.any()) else float("inf")
-    return torch.cat(obs), torch.cat(labels), float(solved.float().mean()), time_s
+    success = float(solved.sum()) / max(1, int(scored.sum()))
+    return torch.cat(obs), torch.cat(labels), success, time_s
 
 
 class RoundPairs:
@@ -160,6 +172,8 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
                                                        eta_min=0.1 * lr)
     gen = torch.Generator().manual_seed(seed)
     pilot = make_guidance(guidance, env_cfg, **guidance_kwargs)
+    # a failure-intolerant teacher's flights count only where every quad worked
+    score_failed = bool(guidance_kwargs.get("fault_tolerant", True))
     data = RoundPairs(torch.bfloat16 if use_bf16 else torch.float32)
     history = []
     # (flight success, −solve time, weights) of the best actor flown alone: the most
@@ -173,7 +187,8 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
             break
         beta = 1.0 if r == 0 else 0.0 if r == rounds else max(0.0, 0.5 - 0.1 * r)
         env = RunwayInspectionEnv(env_cfg, batch_size=worlds, seed=seed + 1000 * r)
-        o, a, success, solve_s = fly_round(actor, pilot, env, beta, gen)
+        o, a, success, solve_s = fly_round(actor, pilot, env, beta, gen,
+                                           score_failed=score_failed)
         if beta == 0.0 and (success, -solve_s) > best[:2]:
             best = (success, -solve_s, copy.deepcopy(mlp.state_dict()))
         if r == rounds:  # the last flight only scores the last fit

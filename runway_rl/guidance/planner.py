@@ -61,12 +61,15 @@ class CoveragePlanner(Guidance):
             so the command is a function of what the quads' observations hold; ~1 s
             slower indoors, 3 s outdoors, and 4x the compute per step; see ``orders``
             for two quads).
-        fault_tolerant: False makes the failure-intolerant planner: it splits the area
-            when the episode starts and never anew when a quad fails, and a quad done with
-            its own region holds its position instead of helping — the failed quad's tiles
-            stay pending. Needs replan "event": replanning every step re-splits what is left,
-            so the working quad takes over the failed one's lanes bit by bit (measured:
-            75 % of 16 outdoor 2Q flights with quad 0 failing at 5 s finished).
+        fault_tolerant: False makes the failure-intolerant planner: it never splits the
+            area anew after a quad fails — a world keeps the plan it had when the failure
+            happened (with replan "event", the plan of the episode's start; with "step", the
+            plan of the last step every quad worked) — and a quad done with its own region
+            holds its position instead of helping, so the failed quad's tiles stay pending.
+            (Replanning every step also after the failure re-splits what is left, so the
+            working quad takes over the failed one's lanes bit by bit: 75 % of 16 outdoor
+            2Q flights with quad 0 failing at 5 s finished.) While every quad works, "step"
+            is a function of the state; after a failure the kept plan is state it is not.
         orders: "all" tries every order of the quads along the stripes (Q <= 3) and keeps
             the one of least estimated makespan; "position" keeps the quads' order along
             the advance axis. Replanning every step with "all", two quads swap regions back
@@ -97,9 +100,6 @@ class CoveragePlanner(Guidance):
             raise ValueError(f"orders must be one of {ORDERS}, got {orders!r}")
         if not axis_hold >= 0:
             raise ValueError(f"axis_hold must be >= 0 s, got {axis_hold!r}")
-        if not fault_tolerant and replan == "step":
-            raise ValueError("fault_tolerant=False needs replan 'event' (replanning every "
-                             "step re-splits what is left among the quads)")
         self.fault_tolerant, self.orders = bool(fault_tolerant), orders
         self.axis_bias = 0.0 if axis_hold == 0 else float(axis_hold) * (
             1.0 if self._area_axis() == 1 else -1.0)
@@ -150,8 +150,10 @@ class CoveragePlanner(Guidance):
         failed = (self.prev_alive & ~alive).any(-1) & self.fault_tolerant
         self.prev_alive = alive.clone()
         replan = fresh | failed
-        if self.plan is None or self.replan == "step":
+        if self.plan is None:
             replan = torch.ones_like(replan)
+        elif self.replan == "step":  # intolerant: keep the plan of the last step all worked
+            replan = replan | alive.all(-1) if not self.fault_tolerant else torch.ones_like(replan)
         if replan.any():
             self._replan(replan, pending, pos, vel, alive)
         p = self.plan

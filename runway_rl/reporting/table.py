@@ -28,7 +28,8 @@ MODES = (("kinematics", "kinematics"), ("dynamics", "dynamics"),
          ("kinematics_failure_random", "kinematics, random failures as in training"),
          ("dynamics_failure_random", "dynamics, random failures as in training"),
          ("dynamics_failure_any60s", "dynamics, a failure in every world (any quad, first 60 s)"),
-         ("dynamics_failure_20s", "dynamics, quad 0 fails at 20 s"))
+         ("dynamics_failure_20s", "dynamics, quad 0 fails at 20 s"),
+         ("dynamics_failure_10s", "dynamics, quad 0 fails at 10 s"))
 MODE_LABEL = dict(MODES)
 COLUMNS = ["paper row", "ours", "mode", "success %", "time s", "speed m/s", "distance m",
            "lower bound s", "planner success %", "planner time s", "paper sim time s",

@@ -4,6 +4,7 @@ networks and learner, the exploration policy, the replay, the demonstrations, an
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import random
 from dataclasses import dataclass
@@ -108,6 +109,15 @@ def demonstrator_kwargs(d) -> dict:
             "orders": d.orders, "axis_hold": d.axis_hold}
 
 
+def demos_env_config(env_cfg: RunwayConfig, d) -> RunwayConfig:
+    """The task the demonstrator flies (demonstrations and DAgger rounds): the training
+    task, with ``demos.failure_prob`` / ``demos.failure_window`` where they are set (a
+    failure-intolerant teacher shows its clone what it does after a failure in a task
+    trained without one)."""
+    over = {k: d[k] for k in ("failure_prob", "failure_window") if d.get(k) is not None}
+    return dataclasses.replace(env_cfg, **over) if over else env_cfg
+
+
 def make_demos(cfg: DictConfig, env_cfg: RunwayConfig, builder: TransitionBuilder,
                size: int | None = None):
     """The demonstrations' buffer (None with ``demos.guidance=null``): flown now, or,
@@ -118,7 +128,8 @@ def make_demos(cfg: DictConfig, env_cfg: RunwayConfig, builder: TransitionBuilde
         return None  # no demonstrator, or nothing draws from its flights
     if size is not None:
         return make_demo_buffer(None, cfg.algo.batch_size, capacity=size)
-    trans = demonstration_transitions(env_cfg, d.guidance, worlds=d.worlds, steps=d.steps,
+    trans = demonstration_transitions(demos_env_config(env_cfg, d), d.guidance,
+                                      worlds=d.worlds, steps=d.steps,
                                       seed=d.seed + cfg.seed, builder=builder,
                                       noise=d.noise, **demonstrator_kwargs(d))
     log.info("demonstrations: %s flew %d worlds x %d steps -> %d transitions",

@@ -56,7 +56,9 @@ class DemosConfig:
     guidance: str | None = None  # None: no demonstrations; planner | greedy | zigzag
     replan: str = "step"  # planner only: "step" (receding horizon) | "event"
     margin: float = 0.1  # planner only: fraction of a tile its turns go past the extreme tiles
-    fault_tolerant: bool = True  # planner only: False = splits as if all worked, no helping
+    fault_tolerant: bool = True  # planner only: False = no new split after a failure, no helping
+    failure_prob: float | None = None  # failures in the demonstrator's flights; None: as in training
+    failure_window: float | None = None  # s; None: as in training
     orders: str = "all"  # planner only: quad orders along the stripes, "all" | "position"
     axis_hold: float = 0.0  # planner only: s the other advance axis must win by (CoveragePlanner)
     worlds: int = 256  # B worlds flown in parallel

@@ -126,8 +126,10 @@ def validate_demos(cfg: DictConfig) -> None:
     _need(0.0 <= d.margin < 0.5, "demos.margin", "must lie in [0, 0.5)", d.margin)
     _need(d.orders in ORDERS, "demos.orders", f"must be one of {list(ORDERS)}", d.orders)
     _need(d.axis_hold >= 0, "demos.axis_hold", "must be >= 0 (s)", d.axis_hold)
-    _need(d.fault_tolerant or d.replan == "event", "demos.fault_tolerant",
-          "false needs demos.replan=event", d.fault_tolerant)
+    _need(d.failure_prob is None or 0.0 <= d.failure_prob <= 1.0, "demos.failure_prob",
+          "must be null (as in training) or lie in [0, 1]", d.failure_prob)
+    _need(d.failure_window is None or d.failure_window > 0, "demos.failure_window",
+          "must be null (as in training) or > 0 (s)", d.failure_window)
     _need(d.worlds >= 1, "demos.worlds", "must be >= 1", d.worlds)
     _need(d.steps >= 1, "demos.steps", "must be >= 1", d.steps)
     _need(d.noise >= 0, "demos.noise", "must be >= 0", d.noise)
