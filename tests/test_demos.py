@@ -272,3 +272,38 @@ def test_dagger_keeps_the_fastest_of_the_most_successful_actors(monkeypatch):
     assert [h["flight_solve_s"] for h in hist][5:] == [4.0, 3.0, 3.5]
     assert not torch.equal(seen[5], seen[7])  # the fits moved the weights
     assert torch.equal(first.detach(), seen[7])
+
+
+def test_intolerant_scoring_leaves_out_the_flights_with_a_failure():
+    """Every world loses a quad at step 0: greedy (fault-tolerant) still finishes the 2x2
+    area with the other, so scored on every flight it solves all of them; scored only on
+    flights in which every quad worked, there is none to solve."""
+    from runway_rl.demos.dagger import fly_round
+
+    cfg = preset("indoor", tiles_long=2, tiles_wide=2, n_agents=2, failure_prob=1.0,
+                 failure_window=0.2, max_steps=80)
+    torch.manual_seed(0)
+    probe = RunwayInspectionEnv(cfg, batch_size=1)
+    actor = make_actor(probe.obs_dim, probe.agent_action_spec, hidden=(16,))
+    scores = []
+    for score_failed in (True, False):
+        env = RunwayInspectionEnv(cfg, batch_size=8, seed=0)
+        _, _, success, solve_s = fly_round(actor, make_guidance("greedy", cfg), env, 1.0,
+                                           torch.Generator().manual_seed(0),
+                                           score_failed=score_failed)
+        scores.append((success, solve_s))
+    assert scores[0][0] == 1.0 and 0 < scores[0][1] < 80 * cfg.dt
+    assert scores[1] == (0.0, float("inf"))
+
+
+def test_demonstrator_task_takes_the_demos_failure_settings():
+    from omegaconf import OmegaConf
+
+    from runway_rl.training.build import demos_env_config
+
+    cfg = preset("outdoor", n_agents=2)  # no failures in training
+    same = demos_env_config(cfg, OmegaConf.create({"failure_prob": None, "failure_window": None}))
+    assert same is cfg
+    got = demos_env_config(cfg, OmegaConf.create({"failure_prob": 0.5, "failure_window": None}))
+    assert got.failure_prob == 0.5 and got.failure_window == cfg.failure_window
+    assert cfg.failure_prob == 0.0  # the training task is left as it was
