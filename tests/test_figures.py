@@ -150,3 +150,15 @@ def test_paper_row_follows_guidance_and_failure():
     assert paper_row("outdoor2q", failure=True) == "outdoor2q"
     assert paper_row("outdoor2qf", "learned", failure=True) == "outdoor2qf"
     assert paper_row("indoor1q", "planner") == "indoor1q"
+
+
+def test_learning_curves_split_table1_tasks_from_the_studies():
+    from runway_rl.reporting.figures import curve_figures
+
+    curves = {n: [Path(f"{n}.csv")] for n in ("indoor1q", "outdoor2qf", "swarm3", "shape_c",
+                                              "delay_d3_hist")}
+    groups = curve_figures(curves)
+    assert {k: sorted(v) for k, v in groups.items()} == {
+        "learning_curves": ["indoor1q", "outdoor2qf"],
+        "learning_curves_studies": ["shape_c", "swarm3"]}
+    assert list(curve_figures({"swarm3": []})) == ["learning_curves_studies"]

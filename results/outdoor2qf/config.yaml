@@ -105,7 +105,9 @@ demos:
   guidance: planner
   replan: step
   margin: 0.3
-  fault_tolerant: true
+  fault_tolerant: false
+  failure_prob: 0.5
+  failure_window: 30.0
   orders: position
   axis_hold: 0.0
   worlds: 256
@@ -121,7 +123,7 @@ demos:
   q_filter: false
   pretrain_updates: 0
   dagger_rounds: 12
-  dagger_worlds: 256
+  dagger_worlds: 1024
   dagger_fit_steps: 2000
   dagger_batch: 512
   dagger_lr: 0.001

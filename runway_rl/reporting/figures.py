@@ -34,6 +34,19 @@ from runway_rl.reporting.swarm import swarm_pattern, swarm_size_figure
 from runway_rl.reporting.trajectories import plot_trajectory
 from runway_rl.training.artifacts import load_policy
 
+TABLE1_TASKS = ("indoor1q", "indoor2q", "outdoor1q", "outdoor2q", "outdoor2qf")
+
+
+def curve_figures(curves: dict) -> dict[str, dict]:
+    """{figure stem: {result name: curve files}}: Table 1's tasks in "learning_curves", the
+    other studies in "learning_curves_studies", the delay runs in neither (``delay_curves``
+    draws them); empty groups left out. One figure for all 22 results was unreadable."""
+    groups = {"learning_curves": {k: v for k, v in curves.items() if k in TABLE1_TASKS},
+              "learning_curves_studies": {k: v for k, v in curves.items()
+                                          if k not in TABLE1_TASKS
+                                          and not k.startswith("delay_")}}
+    return {stem: g for stem, g in groups.items() if g}
+
 
 def eval_seed() -> int:
     """The seed of the evaluation worlds (``eval.seed`` of conf/): the figures fly world 0."""
@@ -122,7 +135,8 @@ def build_all(results: Path, out: Path, baselines: bool = True, studies: bool = 
     if found:
         curves = {name: [r / "learning_curve.csv" for r in runs
                          if (r / "learning_curve.csv").exists()] for name, runs in found.items()}
-        paths += plot_learning_curves(curves, out / "learning_curves")
+        for stem, group in curve_figures(curves).items():
+            paths += plot_learning_curves(group, out / stem)
         for name, runs in found.items():
             paths += trajectory_figures(name, runs[0], out)
     if baselines:
