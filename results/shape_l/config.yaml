@@ -11,6 +11,7 @@ env:
   vel_max: 5.0
   delay_steps: 3
   action_history: true
+  others_history: false
   dynamics: kinematics
   mass: 0.5
   k_i: 0.5
@@ -98,11 +99,17 @@ trainer:
   updates_per_frame: 0.03125
   checkpoint_every: 5000
   learner_threads: 1
-  progress: false
+  progress: true
   max_frames: -1
 demos:
   guidance: planner
   replan: step
+  margin: 0.3
+  fault_tolerant: true
+  failure_prob: null
+  failure_window: null
+  orders: position
+  axis_hold: 0.0
   worlds: 256
   steps: 600
   noise: 0.0
@@ -116,7 +123,7 @@ demos:
   q_filter: false
   pretrain_updates: 0
   dagger_rounds: 12
-  dagger_worlds: 256
+  dagger_worlds: 1024
   dagger_fit_steps: 2000
   dagger_batch: 512
   dagger_lr: 0.001
@@ -125,4 +132,4 @@ name: shape_l
 seed: 0
 device: auto
 resume: null
-export: results/shape_l
+export: null
