@@ -152,8 +152,8 @@ class CoveragePlanner(Guidance):
         replan = fresh | failed
         if self.plan is None:
             replan = torch.ones_like(replan)
-        elif self.replan == "step":  # intolerant: keep the plan of the last step all worked
-            replan = replan | alive.all(-1) if not self.fault_tolerant else torch.ones_like(replan)
+        elif self.replan == "step":  # every step; intolerant: only while every quad works
+            replan = torch.ones_like(replan) if self.fault_tolerant else replan | alive.all(-1)
         if replan.any():
             self._replan(replan, pending, pos, vel, alive)
         p = self.plan
