@@ -42,7 +42,7 @@ TINY = [
     # the default recipe, shrunk: one DAgger round on 4 worlds, a small actor, its flights
     "algo.actor_hidden=[32,32]", "algo.actor_warmup=5", "demos.dagger_rounds=1",
     "demos.dagger_worlds=4", "demos.dagger_fit_steps=5", "demos.dagger_batch=32",
-    "demos.worlds=4", "demos.steps=20",
+    "demos.worlds=4", "demos.steps=20", "demos.dagger_threads=1",
 ]
 # the shared run: two quads, random failures (every final-evaluation mode), PER, wandb
 TINY_RUN = ["+experiment=outdoor2q", "replay=prioritized", "logger.wandb.enabled=true"]

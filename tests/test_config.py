@@ -111,6 +111,7 @@ def test_presets_follow_the_paper():
     ("demos.axis_hold=-1", "demos.axis_hold must be >= 0"),
     ("demos.failure_prob=1.5", "demos.failure_prob must be null (as in training) or lie in"),
     ("demos.failure_window=0", "demos.failure_window must be null (as in training) or > 0"),
+    ("demos.dagger_threads=-1", "demos.dagger_threads must be >= 0"),
 ])
 def test_bad_values_fail_naming_the_key(override, key):
     cfg = _compose(override)
@@ -152,3 +153,14 @@ def test_algo_d4pg_is_the_paper_and_the_others_change_what_results_measured():
         0.2, 0.3, 0.3, 0.3]
     assert demos.orders == "all"
     assert {_compose(f"+experiment={e}").demos.orders for e in two} == {"position"}
+
+def test_dagger_uses_the_cores_of_the_waiting_workers():
+    from runway_rl.training.build import dagger_threads
+
+    # 0: the learner's threads + every local worker's (they wait while DAgger runs)
+    assert dagger_threads(_compose("collector.workers=3", "collector.threads_per_worker=2",
+                                   "trainer.learner_threads=1")) == 7
+    assert dagger_threads(_compose("collector.workers=1")) == 2
+    # Ray workers compute elsewhere; an explicit count is taken as given
+    assert dagger_threads(_compose("collector.workers=3", "collector.backend=ray")) == 1
+    assert dagger_threads(_compose("collector.workers=3", "demos.dagger_threads=1")) == 1

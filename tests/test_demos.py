@@ -307,3 +307,24 @@ def test_demonstrator_task_takes_the_demos_failure_settings():
     got = demos_env_config(cfg, OmegaConf.create({"failure_prob": 0.5, "failure_window": None}))
     assert got.failure_prob == 0.5 and got.failure_window == cfg.failure_window
     assert cfg.failure_prob == 0.0  # the training task is left as it was
+
+
+def test_dagger_runs_on_the_configured_threads_and_gives_them_back(tmp_path, monkeypatch):
+    """The train loop runs DAgger on ``demos.dagger_threads`` torch threads and returns
+    to ``trainer.learner_threads`` for the D4PG updates."""
+    import runway_rl.demos.dagger as dagger
+    from conftest import tiny_train
+
+    seen, real = [], dagger.dagger_pretrain
+
+    def spy(*args, **kwargs):
+        seen.append(torch.get_num_threads())
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(dagger, "dagger_pretrain", spy)
+    before = torch.get_num_threads()
+    try:
+        tiny_train(tmp_path / "run", "demos.dagger_threads=2", "trainer.learner_threads=1")
+        assert seen == [2] and torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(before)

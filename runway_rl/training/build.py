@@ -31,6 +31,7 @@ from runway_rl.training.checkpoint import (
     save_checkpoint,
     set_rng_state,
 )
+from runway_rl.training.collector import default_workers
 from runway_rl.training.devices import resolve_device
 from runway_rl.training.run_state import RunState
 from runway_rl.training.validate import support_bounds, validate_config
@@ -107,6 +108,22 @@ def demonstrator_kwargs(d) -> dict:
         return {}
     return {"replan": d.replan, "margin": d.margin, "fault_tolerant": d.fault_tolerant,
             "orders": d.orders, "axis_hold": d.axis_hold}
+
+
+def dagger_threads(cfg: DictConfig) -> int:
+    """Torch threads of the DAgger rounds: ``demos.dagger_threads``, or with 0 the cores
+    the run computes on anyway, ``trainer.learner_threads`` + local workers × their
+    threads (the synchronous collector's workers wait while DAgger runs, so their cores
+    would idle; Ray workers run elsewhere and count nothing). The fit of a 512-512-512
+    actor at batch 512 took 16 ms per step on 2 threads against 28 ms on 1 (AMD EPYC,
+    benchmarks/RESULTS.md, "Session 10")."""
+    if cfg.demos.dagger_threads > 0:
+        return int(cfg.demos.dagger_threads)
+    c = cfg.collector
+    if c.backend != "local":
+        return int(cfg.trainer.learner_threads)
+    workers = c.workers if c.workers > 0 else default_workers()
+    return int(cfg.trainer.learner_threads + workers * c.threads_per_worker)
 
 
 def demos_env_config(env_cfg: RunwayConfig, d) -> RunwayConfig:

@@ -139,7 +139,7 @@ def validate_demos(cfg: DictConfig) -> None:
     for key in ("bc_weight", "bc_weight_final"):
         _need(d[key] is None or d[key] >= 0, f"demos.{key}", "must be >= 0", d[key])
     for key in ("share_anneal_updates", "bc_anneal_updates", "pretrain_updates",
-                "dagger_rounds"):
+                "dagger_rounds", "dagger_threads"):
         _need(d[key] >= 0, f"demos.{key}", "must be >= 0", d[key])
     for key in ("dagger_worlds", "dagger_fit_steps", "dagger_batch"):
         _need(d[key] >= 1, f"demos.{key}", "must be >= 1", d[key])
