@@ -19,7 +19,6 @@ import signal
 from pathlib import Path
 
 import hydra
-import torch
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
@@ -260,16 +259,12 @@ def pretrain(run: Run, stop: GracefulStop, bar) -> bool:
         from runway_rl.demos.dagger import dagger_pretrain
 
         kwargs = demonstrator_kwargs(d)
-        torch.set_num_threads(dagger_threads(run.cfg))  # the idle workers' cores too
-        try:
-            run.state.pretraining = dagger_pretrain(
-                run.actor, demos_env_config(run.env_cfg, d), d.guidance,
-                rounds=d.dagger_rounds, worlds=d.dagger_worlds, fit_steps=d.dagger_fit_steps,
-                batch_size=d.dagger_batch, lr=d.dagger_lr, bf16=d.dagger_bf16,
-                should_stop=lambda: bool(stop.requested), seed=d.seed + run.cfg.seed + 1,
-                **kwargs)
-        finally:
-            torch.set_num_threads(run.cfg.trainer.learner_threads)
+        run.state.pretraining = dagger_pretrain(
+            run.actor, demos_env_config(run.env_cfg, d), d.guidance, rounds=d.dagger_rounds,
+            worlds=d.dagger_worlds, fit_steps=d.dagger_fit_steps, batch_size=d.dagger_batch,
+            lr=d.dagger_lr, bf16=d.dagger_bf16, fit_threads=dagger_threads(run.cfg),
+            should_stop=lambda: bool(stop.requested), seed=d.seed + run.cfg.seed + 1,
+            **kwargs)
         run.learner.target_updater.hard_update()  # the target actor starts from the result
     n = d.pretrain_updates if run.demos is not None else 0
     while c["updates"] < n and not stop.requested:

@@ -309,22 +309,42 @@ def test_demonstrator_task_takes_the_demos_failure_settings():
     assert cfg.failure_prob == 0.0  # the training task is left as it was
 
 
-def test_dagger_runs_on_the_configured_threads_and_gives_them_back(tmp_path, monkeypatch):
-    """The train loop runs DAgger on ``demos.dagger_threads`` torch threads and returns
-    to ``trainer.learner_threads`` for the D4PG updates."""
-    import runway_rl.demos.dagger as dagger
+def test_dagger_fits_on_fit_threads_and_flies_on_the_callers():
+    """The fits run on ``fit_threads`` torch threads, the flights (small tensor ops, slower
+    on more threads) on the caller's, which DAgger leaves as it found them."""
+    from runway_rl.d4pg.networks import policy_parts
+    from runway_rl.demos.dagger import dagger_pretrain
+
+    cfg = preset("indoor", tiles_long=2, tiles_wide=2, max_steps=10)
+    env = RunwayInspectionEnv(cfg, batch_size=1)
+    torch.manual_seed(0)
+    actor = make_actor(env.obs_dim, env.agent_action_spec, hidden=(16, 16))
+    seen = {True: set(), False: set()}  # grad enabled (a fit) or not (a flight) -> threads
+    policy_parts(actor)[0].register_forward_hook(
+        lambda *_: seen[torch.is_grad_enabled()].add(torch.get_num_threads()))
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        dagger_pretrain(actor, cfg, "greedy", rounds=2, worlds=4, fit_steps=3, batch_size=8,
+                        seed=0, fit_threads=2)
+        assert seen == {True: {2}, False: {1}} and torch.get_num_threads() == 1
+        with pytest.raises(ValueError, match="fit_threads must be >= 1"):
+            dagger_pretrain(actor, cfg, "greedy", rounds=1, worlds=4, fit_steps=1, fit_threads=0)
+    finally:
+        torch.set_num_threads(before)
+
+
+def test_the_train_loop_gives_dagger_the_configured_fit_threads(tmp_path, monkeypatch):
     from conftest import tiny_train
+
+    from runway_rl.demos import dagger
 
     seen, real = [], dagger.dagger_pretrain
 
     def spy(*args, **kwargs):
-        seen.append(torch.get_num_threads())
-        return real(*args, **kwargs)
+        seen.append(kwargs["fit_threads"])
+        return real(*args, **{**kwargs, "fit_threads": 1})  # the suite's one thread
 
     monkeypatch.setattr(dagger, "dagger_pretrain", spy)
-    before = torch.get_num_threads()
-    try:
-        tiny_train(tmp_path / "run", "demos.dagger_threads=2", "trainer.learner_threads=1")
-        assert seen == [2] and torch.get_num_threads() == 1
-    finally:
-        torch.set_num_threads(before)
+    tiny_train(tmp_path / "run", "demos.dagger_threads=3")
+    assert seen == [3]

@@ -146,8 +146,8 @@ def cpu_has_bf16() -> bool:
 
 def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
                     worlds: int, fit_steps: int, batch_size: int = 512, lr: float = 1e-3,
-                    seed: int = 0, bf16: str = "auto", should_stop=None,
-                    **guidance_kwargs) -> list[dict]:
+                    seed: int = 0, bf16: str = "auto", fit_threads: int | None = None,
+                    should_stop=None, **guidance_kwargs) -> list[dict]:
     """Run ``rounds`` DAgger rounds on ``actor`` (trained in place); returns one dict
     per round (round, beta, data, loss, success of the round's flights, seconds).
 
@@ -155,7 +155,14 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
     true the rounds end there and the best actor so far is kept.
 
     bf16: "on" fits under ``torch.autocast`` to bfloat16 (weights stay float32), "off"
-    in float32, "auto" on when the CPU has native bf16 (~3x faster fits on an AMX Xeon)."""
+    in float32, "auto" on when the CPU has native bf16 (~3x faster fits on an AMX Xeon).
+
+    fit_threads: torch threads of the fits (None: the caller's); the flights always run
+    on the caller's. Measured on a 2-core AMD EPYC (RESULTS, "Session 10"): a 512-512-512
+    fit step at batch 512 took 16 ms on 2 threads against 28 ms on 1, while a round's
+    flights over 256 worlds (small tensor ops) took 8-29 s on 2 threads against 2.2 s on 1."""
+    if fit_threads is not None and fit_threads < 1:
+        raise ValueError(f"fit_threads must be >= 1 or None (got {fit_threads!r})")
     if bf16 not in ("auto", "on", "off"):
         raise ValueError(f"bf16 must be 'auto', 'on' or 'off' (got {bf16!r})")
     use_bf16 = bf16 == "on" or (bf16 == "auto" and cpu_has_bf16())
@@ -197,16 +204,21 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
             break
         data.add(o, a)
         del o, a
-        for _ in range(fit_steps):
-            x, y = data.take(torch.randint(0, len(data), (batch_size,), generator=gen))
-            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=use_bf16):
-                raw = mlp(x)
-            pred = squash(raw.float(), low, high)
-            loss = (((pred - y) / half) ** 2).mean()
-            optim.zero_grad(set_to_none=True)
-            loss.backward()
-            optim.step()
-            sched.step()
+        flight_threads = torch.get_num_threads()
+        torch.set_num_threads(fit_threads or flight_threads)
+        try:
+            for _ in range(fit_steps):
+                x, y = data.take(torch.randint(0, len(data), (batch_size,), generator=gen))
+                with torch.autocast("cpu", dtype=torch.bfloat16, enabled=use_bf16):
+                    raw = mlp(x)
+                pred = squash(raw.float(), low, high)
+                loss = (((pred - y) / half) ** 2).mean()
+                optim.zero_grad(set_to_none=True)
+                loss.backward()
+                optim.step()
+                sched.step()
+        finally:
+            torch.set_num_threads(flight_threads)
         history.append({"round": r, "beta": beta, "data": len(data), "bf16": use_bf16,
                         "loss": float(loss.detach()), "flight_success": success,
                         "flight_solve_s": solve_s, "seconds": time.perf_counter() - t0})

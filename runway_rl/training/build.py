@@ -111,12 +111,11 @@ def demonstrator_kwargs(d) -> dict:
 
 
 def dagger_threads(cfg: DictConfig) -> int:
-    """Torch threads of the DAgger rounds: ``demos.dagger_threads``, or with 0 the cores
+    """Torch threads of the DAgger fits: ``demos.dagger_threads``, or with 0 the cores
     the run computes on anyway, ``trainer.learner_threads`` + local workers × their
     threads (the synchronous collector's workers wait while DAgger runs, so their cores
-    would idle; Ray workers run elsewhere and count nothing). The fit of a 512-512-512
-    actor at batch 512 took 16 ms per step on 2 threads against 28 ms on 1 (AMD EPYC,
-    benchmarks/RESULTS.md, "Session 10")."""
+    would idle; Ray workers run elsewhere and count nothing). The flights between the
+    fits stay on ``trainer.learner_threads`` (``demos.dagger.dagger_pretrain``)."""
     if cfg.demos.dagger_threads > 0:
         return int(cfg.demos.dagger_threads)
     c = cfg.collector

@@ -79,7 +79,7 @@ class DemosConfig:
     dagger_batch: int = 512
     dagger_lr: float = 1e-3
     dagger_bf16: str = "auto"  # fit in bfloat16: auto (if the CPU has it natively) | on | off
-    dagger_threads: int = 0  # torch threads of DAgger; 0: the run's cores (dagger_threads())
+    dagger_threads: int = 0  # torch threads of the DAgger fits; 0: the run's cores (build.py)
 
 
 @dataclass
