@@ -40,6 +40,7 @@ time_scale: 1.0         # mission seconds per wall second (10: ten times faster,
 max_steps: null         # default env.max_steps
 hold_repeats: 3         # hold setpoints sent to every quad on exit
 prewarm_ms: 10.0        # wake this early before a tick and keep warming the caches until it (0: plain sleep)
+gc_between_ticks: true  # Python's garbage collector runs between ticks, never inside one
 log: null               # flight log path; default <hydra run dir>/flight.jsonl
 threads: 1              # torch intra-op threads
 device: cpu

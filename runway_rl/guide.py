@@ -77,7 +77,8 @@ def build(cfg: DictConfig, out_dir: Path | None = None, clock=None):
                          limits_position=None if lim.position is None else list(lim.position),
                          limits_speed=lim.speed, start_timeout=cfg.start_timeout,
                          max_steps=cfg.max_steps, hold_repeats=cfg.hold_repeats,
-                         addresses=addresses, prewarm_ms=cfg.prewarm_ms)
+                         addresses=addresses, prewarm_ms=cfg.prewarm_ms,
+                         gc_between_ticks=cfg.gc_between_ticks)
         loop.flight_log = FlightLog(path, header)
     except BaseException:
         link.close()

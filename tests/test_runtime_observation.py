@@ -52,6 +52,48 @@ def test_rebuilt_from_positions_equals_the_env_output(name, q, changes):
     assert tiles.n_left < env.n_tiles  # something was inspected along the way
 
 
+@pytest.mark.parametrize("name, shape", [("outdoor", "rect"), ("indoor", "C")])
+def test_the_bounding_box_check_never_changes_what_is_marked(name, shape):
+    """Random segments (up to 1.5 tiles long, some of length 0) whose ends often sit
+    exactly on tile edges and corners (the closed rule's boundary), some outside the
+    grid, one quad failing: the map that skips the env's test where no tile still to
+    inspect meets a segment's bounding box marks the same tiles at every step as the
+    env's test run every time; and it does skip, and does not always."""
+    from runway_rl.envs.inspection import inspect_tiles
+    from runway_rl.envs.state import transposed
+
+    cfg = preset(name, n_agents=3, shape=shape)
+    env = RunwayInspectionEnv(cfg, batch_size=1)
+    ex, ey = env.edges_x, env.edges_y
+    size = torch.tensor([float(ex[1] - ex[0]), float(ey[1] - ey[0])])
+    lo = torch.tensor([float(ex[0]), float(ey[0])]) - size  # one tile outside the grid
+    span = (torch.tensor(env.mask.shape, dtype=torch.float32) + 2) * size
+    g = torch.Generator().manual_seed(3)
+
+    def on_edges(p):  # each coordinate snapped to the edge lattice with probability 1/2
+        snap = torch.rand(p.shape, generator=g) < 0.5
+        return torch.where(snap, lo + torch.round((p - lo) / size) * size, p)
+
+    skipped = tested = 0
+    for episode in range(40):
+        tiles, plain = TileMap(env), TileMap(env).tiles
+        for step in range(12):
+            p0 = on_edges(lo + torch.rand(3, 2, generator=g) * span)
+            move = (torch.rand(3, 2, generator=g) - 0.5) * size * 3 * (step % 4 != 0)
+            p1 = on_edges(p0 + move)
+            working = [True, episode % 2 == 0 or step < 6, True]
+            new = tiles.mark(p0, p1, working)
+            w = torch.tensor(working).view(-1, 1)
+            old = plain.clone()
+            inspect_tiles(plain, transposed(torch.where(w, p0, env.park).unsqueeze(0)),
+                          transposed(torch.where(w, p1, env.park).unsqueeze(0)), ex, ey)
+            assert torch.equal(tiles.tiles, plain), (episode, step)
+            assert new == (plain[0] > old[0]).nonzero().flatten().tolist(), (episode, step)
+        skipped += tiles.skipped
+        tested += 12 - tiles.skipped
+    assert skipped > 40 and tested > 100, (skipped, tested)
+
+
 def test_a_trained_policy_runs_as_a_tensor_function_of_the_observation():
     """The loop's fast path: the actor's MLP and bounds called on the observation give the
     actor module's actions (same float32 ops); a classical guidance keeps the TensorDict."""

@@ -217,6 +217,55 @@ def test_prewarm_leaves_the_flight_unchanged(tmp_path):
     assert len(logs[0]) == 60 and logs[0] == logs[1]
 
 
+def _collections(tmp_path, between: bool) -> list[tuple[bool, int]]:
+    """(inside a tick?, generation) of every garbage collection during a 120-tick
+    ``run()`` whose ticks each make cyclic garbage (enough for automatic collections)."""
+    import gc
+
+    _, loop, vehicles, link = _station(tmp_path, Scripted(torch.tensor([[1.0, 0.5],
+                                                                        [-1.0, 0.0]])),
+                                       name=f"gc{between}")
+    loop.gc_between_ticks = between
+    inside, seen, tick = [False], [], loop.tick
+
+    def garbage_tick(*args, **kwargs):
+        inside[0] = True
+        try:
+            for _ in range(3000):
+                a = []
+                a.append(a)
+            return tick(*args, **kwargs)
+        finally:
+            inside[0] = False
+
+    def watch(phase, info):
+        if phase == "start":
+            seen.append((inside[0], info["generation"]))
+
+    loop.tick = garbage_tick
+    gc.callbacks.append(watch)
+    try:
+        loop.run(max_ticks=120)
+    finally:
+        gc.callbacks.remove(watch)
+        link.close()
+        vehicles.close()
+    return seen
+
+
+def test_garbage_is_collected_between_ticks_only(tmp_path):
+    """With ``gc_between_ticks`` no collection starts inside a tick, collections do run
+    between ticks (young generations each tick, all every 100), and after ``run()``
+    Python's collector is as it was (on, nothing frozen); left alone, the same ticks
+    collect inside."""
+    import gc
+
+    on = _collections(tmp_path, True)
+    assert gc.isenabled() and gc.get_freeze_count() == 0
+    assert on and not any(ins for ins, _ in on) and {1, 2} <= {g for _, g in on}
+    assert any(ins for ins, _ in _collections(tmp_path, False))
+
+
 def test_prewarm_repeats_until_the_tick_and_changes_nothing():
     """Before a tick the loop keeps warming (tile test, observation, policy on their last
     inputs) until one more warm-up would pass the tick; on a clock that does not move

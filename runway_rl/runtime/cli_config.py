@@ -52,6 +52,7 @@ class GuideConfig(TrainConfig):
     max_steps: int | None = None  # default: env.max_steps
     hold_repeats: int = 3
     prewarm_ms: float = 10.0  # wake this early, keep warming the caches until the tick
+    gc_between_ticks: bool = True  # Python's garbage collection only between ticks
     log: str | None = None  # flight log (default: Hydra run dir / flight.jsonl)
     threads: int = 1  # torch intra-op threads
 

@@ -18,7 +18,11 @@ the history says so). It wakes ``prewarm_ms`` before each tick and, until the ti
 re-running the tile test on a scratch map, the observation and a trained policy on their last
 inputs (pure functions: the baselines are not re-run), so that the decision meets warm
 caches: after a sleep the same work is 3-6x slower, and one warm-up followed by an idle
-busy-wait recovers only part of it (RESULTS, issue 15). Decision
+busy-wait recovers only part of it (RESULTS, issue 15). With ``gc_between_ticks`` (default)
+``run()`` freezes the objects that exist when it starts (``gc.freeze``) and turns Python's
+automatic cyclic garbage collection off: it collects the young generations right after
+each tick and everything every 100 ticks, outside the tick, so a collection never lands
+inside a decision; on the way out the collector is as it was. Decision
 latency per tick (receive -> observation -> policy -> send, wall seconds from
 ``time.perf_counter``) and tick jitter (wall s late) go to the flight log (with the tick's
 CPU time, ``time.thread_time``) and ``latencies`` / ``jitters``.
@@ -26,6 +30,7 @@ CPU time, ``time.thread_time``) and ``latencies`` / ``jitters``.
 
 from __future__ import annotations
 
+import gc
 import logging
 import math
 import time
@@ -58,7 +63,7 @@ class GuidanceLoop:
     def __init__(self, guidance, env_cfg: RunwayConfig, link: GroundLink, fleet: FleetState,
                  clock, flight_log: FlightLog | None = None, *, start_timeout: float = 30.0,
                  max_steps: int | None = None, hold_repeats: int = 3, addresses=None,
-                 prewarm_ms: float = 10.0):
+                 prewarm_ms: float = 10.0, gc_between_ticks: bool = True):
         if len(fleet.quads) != env_cfg.n_agents:
             raise ValueError(f"the fleet has {len(fleet.quads)} quads but the task has "
                              f"n_agents={env_cfg.n_agents}")
@@ -74,6 +79,7 @@ class GuidanceLoop:
         if not (math.isfinite(prewarm_ms) and 0 <= prewarm_ms < 1e3 * env_cfg.dt):
             raise ValueError(f"prewarm_ms must lie in [0, dt) (got {prewarm_ms!r})")
         self.prewarm = prewarm_ms / 1e3
+        self.gc_between_ticks = bool(gc_between_ticks)
         # a pure policy (a trained actor) may be run again on the last input; the
         # baselines keep state between calls and are not
         from runway_rl.guidance.base import Guidance
@@ -316,6 +322,11 @@ class GuidanceLoop:
         scale = getattr(clock, "time_scale", 1.0)
         n = 0
         lead = self.prewarm * scale  # mission s
+        gc_enabled = gc.isenabled()
+        if self.gc_between_ticks:
+            gc.collect()
+            gc.freeze()  # what exists now is never scanned again
+            gc.disable()
         try:
             t_next = clock.now()
             while not self.finished and (max_ticks is None or n < max_ticks):
@@ -329,6 +340,8 @@ class GuidanceLoop:
                 self.jitters.append(late)
                 self.tick(scheduled=t_next, jitter=late)
                 n += 1
+                if self.gc_between_ticks:  # after the decision, in the idle part of the slot
+                    gc.collect(1 if n % 100 else 2)
                 t_next += dt
                 now = clock.now()
                 if now >= t_next:  # overran: skip the missed slots
@@ -346,6 +359,10 @@ class GuidanceLoop:
             self.end_reason = self.end_reason or "error"
             raise
         finally:
+            if self.gc_between_ticks:
+                gc.unfreeze()
+                if gc_enabled:
+                    gc.enable()
             if not self.finished:
                 self.end_reason = "stopped"
             self.finish()

@@ -5,9 +5,18 @@ inspected or outside the area), marked by ``envs.inspection.inspect_tiles`` with
 segment from each working quad's position at the previous tick to its position now. A
 quad that is not working (failed, or rejoining at this tick) contributes a segment shrunk
 to the env's park point, outside the grid, as the env does for failed quads.
+
+Most ticks inspect nothing new (a quad moves ~1 m per tick over tiles of 0.5-15 m that it
+inspected on entering them), so ``mark`` first asks, in plain Python floats, whether any
+tile still to inspect meets a working quad's segment's bounding box, widened by a thousandth
+of a tile (far above float32 rounding); only then does it run the env's test. Exact: a
+touched tile always meets the segment's bounding box (the separating-axis test's first two
+axes), so a skip changes nothing.
 """
 
 from __future__ import annotations
+
+import math
 
 import torch
 
@@ -28,6 +37,11 @@ class TileMap:
         self.n_cells = self.shape[0] * self.shape[1]
         self.tiles = (~env.mask).to(env.edges_x.dtype).reshape(1, -1).clone()
         self.n_done = int(self.tiles.sum())  # tiles at 1 (inspected or outside the area)
+        self._done = self.tiles[0].bool().tolist()  # the same, as Python bools
+        # per axis: first edge (m), tile size (m), tiles (the env's edges are uniform)
+        self._axes = [(float(e[0]), float(e[-1] - e[0]) / (e.numel() - 1), e.numel() - 1)
+                      for e in (self.edges_x.double(), self.edges_y.double())]
+        self.skipped = 0  # marks that the bounding-box check answered alone
 
     def mark(self, p0: torch.Tensor, p1: torch.Tensor, working) -> list[int]:
         """Mark the tiles touched by p0 -> p1 [Q, 2] m of the working quads (``working``:
@@ -38,6 +52,9 @@ class TileMap:
             p0, p1 = torch.where(w, p0, self.park), torch.where(w, p1, self.park)
         if self.n_done >= self.n_cells:
             return []
+        if not self.may_inspect(p0, p1, working):
+            self.skipped += 1
+            return []
         old = self.tiles.clone()
         inspect_tiles(self.tiles, transposed(p0.unsqueeze(0)), transposed(p1.unsqueeze(0)),
                       self.edges_x, self.edges_y)
@@ -45,7 +62,27 @@ class TileMap:
         if n_done == self.n_done:
             return []
         self.n_done = n_done
-        return (self.tiles[0] > old[0]).nonzero().flatten().tolist()
+        new = (self.tiles[0] > old[0]).nonzero().flatten().tolist()
+        for i in new:
+            self._done[i] = True
+        return new
+
+    def may_inspect(self, p0: torch.Tensor, p1: torch.Tensor, working) -> bool:
+        """Whether a tile still to inspect meets the widened bounding box of a working
+        quad's segment p0 -> p1 [Q, 2] m (see module docstring); True if unsure (a
+        non-finite position)."""
+        (x0, sx, nx), (y0, sy, ny) = self._axes
+        s_w, done = ny, self._done
+        for (ax, ay), (bx, by), ok in zip(p0.tolist(), p1.tolist(), working, strict=True):
+            if not ok:
+                continue
+            cols = _cells(min(ax, bx), max(ax, bx), x0, sx, nx)
+            rows = _cells(min(ay, by), max(ay, by), y0, sy, ny)
+            if cols is None or rows is None:
+                return True
+            if any(not done[j * s_w + k] for j in cols for k in rows):
+                return True
+        return False
 
     def warm(self, pos: torch.Tensor) -> None:
         """Run the tile test at pos [Q, 2] m on a scratch copy (no effect on the map): its
@@ -65,6 +102,19 @@ class TileMap:
     @property
     def n_left(self) -> int:
         return self.n_cells - self.n_done
+
+
+_SLACK = 1e-3  # tiles: widening of the bounding-box check (float32 rounding is ~1e-6 of it)
+
+
+def _cells(lo: float, hi: float, first: float, size: float, n: int) -> range | None:
+    """Indices of the tiles [first + j·size, first + (j+1)·size] that may meet [lo, hi] m
+    (widened by ``_SLACK`` tiles each side, kept inside 0..n−1; empty if none); None if
+    lo or hi is not finite."""
+    u, v = (lo - first) / size - _SLACK, (hi - first) / size + _SLACK
+    if not (math.isfinite(u) and math.isfinite(v)):
+        return None
+    return range(max(0, math.floor(u)), min(n - 1, math.floor(v)) + 1)
 
 
 __all__ = ["TileMap"]
