@@ -86,8 +86,12 @@ def decode(data: bytes) -> Message:
     return BadPacket("unsupported", f"unknown msg {kind!r}")
 
 
+# one encoder for every packet: json.dumps with non-default arguments builds a new one per call
+_ENCODER = json.JSONEncoder(separators=(",", ":"), allow_nan=True)
+
+
 def _dumps(d: dict) -> bytes:
-    return json.dumps(d, separators=(",", ":"), allow_nan=True).encode()
+    return _ENCODER.encode(d).encode()
 
 
 def encode_state(s: VehicleState) -> bytes:

@@ -55,16 +55,13 @@ class TileMap:
         if not self.may_inspect(p0, p1, working):
             self.skipped += 1
             return []
-        old = self.tiles.clone()
         inspect_tiles(self.tiles, transposed(p0.unsqueeze(0)), transposed(p1.unsqueeze(0)),
                       self.edges_x, self.edges_y)
-        n_done = int(self.tiles.sum())
-        if n_done == self.n_done:
-            return []
-        self.n_done = n_done
-        new = (self.tiles[0] > old[0]).nonzero().flatten().tolist()
+        done = self._done
+        new = [i for i, v in enumerate(self.tiles[0].tolist()) if v and not done[i]]
         for i in new:
-            self._done[i] = True
+            done[i] = True
+        self.n_done += len(new)
         return new
 
     def may_inspect(self, p0: torch.Tensor, p1: torch.Tensor, working) -> bool:
