@@ -6,3 +6,6 @@ name: swarm8   # paper recipe (algo=d4pg demos=none): trainer.max_updates=300000
 env:
   n_agents: 8
   proximity_c2: 1.08
+demos:
+  orders: position   # the teacher of outdoor2q: the quads keep their order along the stripes
+  margin: 0.3
