@@ -104,6 +104,12 @@ trainer:
 demos:
   guidance: planner
   replan: step
+  margin: 0.3
+  fault_tolerant: true
+  failure_prob: null
+  failure_window: null
+  orders: position
+  axis_hold: 0.0
   worlds: 256
   steps: 600
   noise: 0.0
@@ -122,8 +128,9 @@ demos:
   dagger_batch: 512
   dagger_lr: 0.001
   dagger_bf16: auto
+  dagger_threads: 0
 name: swarm12
 seed: 0
 device: auto
 resume: null
-export: results/swarm12
+export: null
