@@ -162,3 +162,26 @@ def test_learning_curves_split_table1_tasks_from_the_studies():
         "learning_curves": ["indoor1q", "outdoor2qf"],
         "learning_curves_studies": ["shape_c", "swarm3"]}
     assert list(curve_figures({"swarm3": []})) == ["learning_curves_studies"]
+
+
+def test_an_unchanged_figure_rebuilds_to_the_same_bytes(tmp_path):
+    """PNG and PDF carry no date: rebuilding a figure changes no byte (and git sees only
+    the figures whose content changed)."""
+    import time
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from runway_rl.reporting.save import save_figure
+
+    def draw(out):
+        fig, ax = plt.subplots()
+        ax.plot([0, 1, 2], [1, 0, 2])
+        return save_figure(fig, out)
+
+    first = [p.read_bytes() for p in draw(tmp_path / "a" / "fig")]
+    time.sleep(1.1)  # a PDF creation date would now differ by a second
+    second = [p.read_bytes() for p in draw(tmp_path / "b" / "fig")]
+    assert first == second and all(len(b) > 1000 for b in first)
