@@ -153,8 +153,7 @@ def measure(q: int, policy: str, transport: str, ticks: int, time_scale: float,
         loop = make_loop(actor, cfg, link, clock, flight_log=rec,
                          limits_position=[1e7, 1e7] if wide else None,
                          limits_speed=1e4 if wide else None, failure_timeout=1e6 if wide
-                         else 1.0, prewarm_ms=prewarm_ms)
-        loop.gc_between_ticks = gc == "between"
+                         else 1.0, prewarm_ms=prewarm_ms, gc_between_ticks=gc == "between")
         start = initial_positions(cfg, world + 1, 12345)[world]
         vehicles = SimVehicles(cfg, link.address, start, clock, transport=transport)
         try:

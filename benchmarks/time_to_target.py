@@ -137,8 +137,9 @@ def figure(infos: list[dict], path: Path) -> None:
                ylabel="periodic evaluation success (%)", ylim=(-2, 102))
         ax.legend(fontsize=7)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120, metadata={"CreationDate": None} if path.suffix == ".pdf" else None)
+    from runway_rl.reporting.save import write_figure
+
+    write_figure(fig, path, dpi=120)
     print(f"figure: {path}")
 
 

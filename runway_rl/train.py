@@ -35,8 +35,8 @@ from runway_rl.training.build import (
 )
 from runway_rl.training.collector import (
     dead_workers,
-    default_workers,
     make_collector,
+    n_workers,
     push_weights,
     shutdown_collector,
 )
@@ -143,7 +143,7 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False, parts: Run | Non
     """Run (or continue) one training; returns the final counters and evaluation."""
     run = parts or build_run(cfg, run_dir, resume)
     c, t, st, learner, replay = run.counters, cfg.trainer, run.state, run.learner, run.replay
-    workers = cfg.collector.workers if cfg.collector.workers > 0 else default_workers()
+    workers = n_workers(cfg.collector.workers)
     n_worlds = workers * cfg.collector.envs_per_worker
     run.explore.set_episode(_noise_episodes(c["episodes"], n_worlds, cfg.algo.noise_episodes))
     logger = RunLogger(cfg, run_dir, cfg.name, resume_id=st.wandb_id)

@@ -5,16 +5,21 @@ from __future__ import annotations
 from pathlib import Path
 
 
-def save_figure(fig, out: Path, dpi: int = 130) -> list[Path]:
-    """Save ``fig`` to ``out``.png and ``out``.pdf (parents created), close it. The PDF
+def write_figure(fig, path: Path, dpi: int = 130, **kwargs) -> Path:
+    """Write ``fig`` to ``path`` (its suffix picks the format; parents created). A PDF
     carries no creation date, so that an unchanged figure rebuilds to the same bytes (a
     ``make figures`` then changes in git only the figures whose content changed)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    meta = {"CreationDate": None} if path.suffix == ".pdf" else None
+    fig.savefig(path, dpi=dpi, metadata=meta, **kwargs)
+    return path
+
+
+def save_figure(fig, out: Path, dpi: int = 130) -> list[Path]:
+    """Save ``fig`` to ``out``.png and ``out``.pdf (``write_figure``), close it."""
     import matplotlib.pyplot as plt
 
-    out.parent.mkdir(parents=True, exist_ok=True)
-    paths = [out.with_suffix(".png"), out.with_suffix(".pdf")]
-    for p in paths:
-        meta = {"CreationDate": None} if p.suffix == ".pdf" else None
-        fig.savefig(p, dpi=dpi, bbox_inches="tight", metadata=meta)
+    paths = [write_figure(fig, out.with_suffix(s), dpi, bbox_inches="tight")
+             for s in (".png", ".pdf")]
     plt.close(fig)
     return paths

@@ -31,7 +31,7 @@ from runway_rl.training.checkpoint import (
     save_checkpoint,
     set_rng_state,
 )
-from runway_rl.training.collector import default_workers
+from runway_rl.training.collector import n_workers
 from runway_rl.training.devices import resolve_device
 from runway_rl.training.run_state import RunState
 from runway_rl.training.validate import support_bounds, validate_config
@@ -121,8 +121,7 @@ def dagger_threads(cfg: DictConfig) -> int:
     c = cfg.collector
     if c.backend != "local":
         return int(cfg.trainer.learner_threads)
-    workers = c.workers if c.workers > 0 else default_workers()
-    return int(cfg.trainer.learner_threads + workers * c.threads_per_worker)
+    return int(cfg.trainer.learner_threads + n_workers(c.workers) * c.threads_per_worker)
 
 
 def demos_env_config(env_cfg: RunwayConfig, d) -> RunwayConfig:

@@ -29,6 +29,11 @@ def default_workers() -> int:
     return max(1, (os.cpu_count() or 1) - 1)
 
 
+def n_workers(workers: int) -> int:
+    """The K of ``collector.workers``: as given, or with -1 ``default_workers()``."""
+    return workers if workers > 0 else default_workers()
+
+
 def dead_workers(collector) -> list[str]:
     """Worker processes of a local collector that are no longer alive (with exit codes).
 
