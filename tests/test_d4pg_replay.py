@@ -133,3 +133,53 @@ def test_memmap_scratch_dir_must_be_empty_unless_cleared(tmp_path):
 def test_bad_arguments(kwargs, match):
     with pytest.raises(ValueError, match=match):
         make_replay_buffer(**kwargs)
+
+
+def _stock_twin(rb):
+    """The same buffer's storage read through TorchRL's own LazyTensorStorage.get."""
+    from torchrl.data import LazyTensorStorage
+
+    return lambda index: LazyTensorStorage.get(rb.storage, index)
+
+
+@pytest.mark.parametrize("filled", [40, 200])  # partly filled, full
+def test_gather_storage_reads_what_the_stock_storage_reads(filled):
+    from runway_rl.d4pg.gather_storage import GatherTensorStorage
+
+    rb = make_replay_buffer(capacity=200, batch_size=16, prioritized=False)
+    assert isinstance(rb.storage, GatherTensorStorage)
+    data = items(filled)
+    data["next"] = {"terminated": torch.arange(filled)[:, None] % 3 == 0}
+    rb.extend(data)
+    stock = _stock_twin(rb)
+    g = torch.Generator().manual_seed(1)
+    for index in (torch.randint(0, filled, (64,), generator=g), torch.tensor([filled - 1, 0, 0]),
+                  torch.tensor([-1, 3]), slice(2, 9), 5, [1, 4]):
+        got, want = rb.storage.get(index), stock(index)
+        assert got.batch_size == want.batch_size
+        assert (got == want).all(), index
+        assert got["next", "terminated"].dtype == torch.bool
+    for bad in (torch.tensor([filled]), torch.tensor([0, 10**6])):  # past the stored items
+        with pytest.raises(IndexError):
+            stock(bad)
+        with pytest.raises(IndexError):
+            rb.storage.get(bad)
+
+
+@pytest.mark.parametrize("prioritized", [False, True])
+def test_gather_storage_samples_the_stock_batches(prioritized):
+    """Same seeds, same buffer content: the sampled batches are identical."""
+    from torchrl.data import LazyTensorStorage
+
+    batches = []
+    for cls in (None, LazyTensorStorage):
+        rb = make_replay_buffer(capacity=500, batch_size=32, prioritized=prioritized,
+                                generator=torch.Generator().manual_seed(3))
+        if cls is not None:
+            rb.storage.__class__ = cls  # the stock read path on the same storage object
+        rb.extend(items(300))
+        np.random.seed(0)
+        batches.append([rb.sample() for _ in range(3)])
+    for a, b in zip(*batches, strict=True):
+        assert torch.equal(a["agents", "observation"], b["agents", "observation"])
+        assert torch.equal(a["index"], b["index"])

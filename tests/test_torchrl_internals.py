@@ -203,3 +203,24 @@ def test_multiprocess_collector_procs():
             collector)[0], "MultiSyncCollector.procs reflect a killed worker", where, todo)
     finally:
         shutdown_collector(collector)
+
+
+def test_lazy_tensor_storage_holds_a_tensordict_read_by_get():
+    """``GatherTensorStorage`` (d4pg/gather_storage.py) reads ``LazyTensorStorage._storage``
+    and overrides ``get``, which the replay buffer's ``sample`` must call."""
+    from torchrl.data import LazyTensorStorage, RandomSampler, TensorDictReplayBuffer
+
+    store = LazyTensorStorage(10)
+    rb = TensorDictReplayBuffer(storage=store, sampler=RandomSampler(), batch_size=4)
+    rb.extend(TensorDict({"x": torch.arange(6.0)}, [6]))
+    data = getattr(store, "_storage", None)
+    _require(isinstance(data, TensorDict) and data.batch_size == (10,),
+             "LazyTensorStorage._storage (the items as one TensorDict of the capacity)",
+             "runway_rl.d4pg.gather_storage", "read the rows through the new attribute or "
+             "drop the fast path (make_replay_buffer: LazyTensorStorage)")
+    calls = []
+    real = store.get
+    store.get = lambda index: calls.append(index) or real(index)
+    rb.sample()
+    _require(len(calls) == 1, "ReplayBuffer.sample -> storage.get(index)",
+             "runway_rl.d4pg.gather_storage", "override the method sample now calls")

@@ -15,12 +15,13 @@ from pathlib import Path
 import torch
 from torchrl.data import (
     LazyMemmapStorage,
-    LazyTensorStorage,
     PrioritizedSampler,
     RandomSampler,
     TensorDictPrioritizedReplayBuffer,
     TensorDictReplayBuffer,
 )
+
+from runway_rl.d4pg.gather_storage import GatherTensorStorage
 
 STORAGES = ("tensor", "memmap")
 
@@ -31,7 +32,8 @@ def make_replay_buffer(capacity: int = 1_000_000, batch_size: int = 256,
                        device="cpu", generator: torch.Generator | None = None,
                        clear_scratch: bool = False) -> TensorDictReplayBuffer:
     """A ``TensorDictPrioritizedReplayBuffer`` (``prioritized=True``) or a uniform
-    ``TensorDictReplayBuffer`` on ``LazyTensorStorage`` ("tensor", in RAM) or
+    ``TensorDictReplayBuffer`` on ``GatherTensorStorage`` ("tensor", in RAM: TorchRL's
+    ``LazyTensorStorage`` with faster batch reads) or
     ``LazyMemmapStorage`` ("memmap", files under ``scratch_dir``) of ``capacity`` items.
 
     ``scratch_dir`` must be empty or absent: TorchRL's memmap storage refuses to reuse
@@ -60,7 +62,7 @@ def make_replay_buffer(capacity: int = 1_000_000, batch_size: int = 256,
     else:
         if scratch_dir is not None:
             raise ValueError("scratch_dir is only used with storage='memmap'")
-        store = LazyTensorStorage(capacity, device=device)
+        store = GatherTensorStorage(capacity, device=device)
     if not prioritized:
         return TensorDictReplayBuffer(storage=store, sampler=RandomSampler(),
                                       batch_size=batch_size, generator=generator)
