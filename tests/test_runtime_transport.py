@@ -78,10 +78,44 @@ def test_heartbeat_states():
      "sysid"),
     (b'{"msg": "PARAM_SET"}', "unsupported", "PARAM_SET"),
     (b'{"msg": "HEARTBEAT", "pad": "' + b"x" * 5000 + b'"}', "malformed", "bytes"),
+    # an integer too large for a float (it raised OverflowError out of the loop's receive)
+    ((b'{"msg": "LOCAL_POSITION_NED", "sysid": 1, "time_boot_ms": 5, "x": 1' + b"0" * 400
+      + b', "y": 0, "z": 0, "vx": 0, "vy": 0, "vz": 0}'), "malformed", "'x' is out of range"),
+    ((b'{"msg": "LOCAL_POSITION_NED", "sysid": 1, "time_boot_ms": 5, "x": 0, "y": false, '
+      b'"z": 0, "vx": 0, "vy": 0, "vz": 0}'), "malformed", "'y' must be a number"),
+    (b'{"msg": "HEARTBEAT", "sysid": 1, "system_status": 1' + b"0" * 400 + b', "base_mode": 0}',
+     "malformed", "system_status"),
 ])
 def test_bad_json_datagrams_decode_to_a_named_bad_packet(data, reason, words):
     msg = json_udp.decode(data)
     assert isinstance(msg, BadPacket) and msg.reason == reason and words in msg.detail
+
+
+def test_bad_field_values_are_quoted_short():
+    msg = json_udp.decode(b'{"msg": "HEARTBEAT", "sysid": 1, "system_status": 4, "base_mode": 9'
+                          + b"9" * 3000 + b"}")
+    assert isinstance(msg, BadPacket) and len(msg.detail) < 200
+
+
+@pytest.mark.parametrize("accel, down, target", [
+    ((0.5123456789, -1.0, 0.0), -10.0, 3), ((0.0, 0.0, 0.0), 0.0, 0), ((-0.0, 1e-300, 3), -7, 255),
+    ((float("nan"), float("inf"), -float("inf")), 12.25, 1), ((1 / 3, 2e22, -1e-7), float("nan"), 9),
+])
+def test_setpoint_bytes_are_the_json_encoders(accel, down, target):
+    """The formatted setpoint is byte for byte what json.dumps writes for the same dict."""
+    import json
+    import math
+
+    sp = Setpoint(target, 123456, 3135, accel, down)
+    acc = [0.0 if not math.isfinite(a) else a for a in accel]
+    want = json.dumps({"msg": "SET_POSITION_TARGET_LOCAL_NED", "sysid": 255,
+                       "target_system": target, "time_boot_ms": 123456, "type_mask": 3135,
+                       "afx": acc[0], "afy": acc[1], "afz": acc[2], "z": down},
+                      separators=(",", ":")).encode()
+    got = json_udp.encode_setpoint(sp)
+    assert got == want
+    back = json_udp.decode(got)
+    assert isinstance(back, Setpoint) and back.target == target
 
 
 def test_json_nan_survives_decoding_for_the_fleet_to_count():

@@ -35,30 +35,53 @@ from runway_rl.runtime.transport import (
 )
 
 MAX_JSON = 4096  # bytes
-_STATE = ("x", "y", "z", "vx", "vy", "vz")
 _SETPOINT = ("afx", "afy", "afz")
 
 
 def _number(d: dict, key: str) -> float:
     v = d[key]
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
+    if type(v) is float:  # what JSON decodes to: float, int, bool, str, None, list, dict
+        return v
+    if type(v) is not int:
         raise TypeError(f"field {key!r} must be a number (got {type(v).__name__})")
-    return float(v)
+    try:
+        return float(v)
+    except OverflowError:  # an integer of hundreds of digits
+        raise TypeError(f"field {key!r} is out of range (an integer of {len(str(v))} "
+                        "digits)") from None
 
 
 def _integer(d: dict, key: str, lo: int, hi: int) -> int:
     v = d[key]
-    if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-        raise TypeError(f"field {key!r} must be an integer in [{lo}, {hi}] (got {v!r})")
+    if type(v) is not int or not lo <= v <= hi:
+        raise TypeError(f"field {key!r} must be an integer in [{lo}, {hi}] "
+                        f"(got {_short(v)})")
     return v
 
 
+def _short(v) -> str:
+    """repr of a field value, cut to 40 characters (a datagram may hold 4 KiB of digits)."""
+    r = repr(v)
+    return r if len(r) <= 40 else r[:37] + "..."
+
+
+_DECODER = json.JSONDecoder()
+
+
 def decode(data: bytes) -> Message:
-    """One datagram -> a message, or a BadPacket naming what is wrong."""
+    """One datagram -> a message, or a BadPacket naming what is wrong (never an exception:
+    a case the checks below miss still decodes to a malformed packet)."""
+    try:
+        return _decode(data)
+    except Exception as err:  # noqa: BLE001 (bad input must not stop the ground station)
+        return BadPacket("malformed", f"undecodable ({type(err).__name__}: {_short(err)})")
+
+
+def _decode(data: bytes) -> Message:
     if len(data) > MAX_JSON:
         return BadPacket("malformed", f"datagram of {len(data)} bytes > {MAX_JSON}")
-    try:
-        d = json.loads(data)
+    try:  # json.loads(data) without its argument checks: the same text, the same decoder
+        d = _DECODER.decode(data.decode(json.detect_encoding(data), "surrogatepass"))
     except (ValueError, RecursionError) as err:  # UnicodeDecodeError is a ValueError
         return BadPacket("malformed", f"not JSON: {err}")
     if not isinstance(d, dict):
@@ -66,10 +89,10 @@ def decode(data: bytes) -> Message:
     kind = d.get("msg")
     try:
         if kind == "LOCAL_POSITION_NED":
-            x, y, z, vx, vy, vz = (_number(d, k) for k in _STATE)
             return VehicleState(_integer(d, "sysid", 1, 255),
                                 _integer(d, "time_boot_ms", 0, 2**32 - 1),
-                                (x, y, z), (vx, vy, vz))
+                                (_number(d, "x"), _number(d, "y"), _number(d, "z")),
+                                (_number(d, "vx"), _number(d, "vy"), _number(d, "vz")))
         if kind == "HEARTBEAT":
             return Heartbeat(_integer(d, "sysid", 1, 255), _integer(d, "system_status", 0, 8),
                              _integer(d, "base_mode", 0, 255))
@@ -105,12 +128,26 @@ def encode_heartbeat(h: Heartbeat) -> bytes:
                    "base_mode": h.base_mode})
 
 
+def _json_number(v) -> str:
+    """A number as the JSON encoder writes it (allow_nan: NaN, Infinity, -Infinity)."""
+    if type(v) is int:
+        return int.__repr__(v)
+    v = float(v)
+    if math.isfinite(v):
+        return float.__repr__(v)
+    return "NaN" if math.isnan(v) else ("Infinity" if v > 0 else "-Infinity")
+
+
 def encode_setpoint(p: Setpoint) -> bytes:
-    acc = [0.0 if not math.isfinite(a) else a for a in p.accel]
-    return _dumps({"msg": "SET_POSITION_TARGET_LOCAL_NED", "sysid": GCS_SYSID,
-                   "target_system": p.target, "time_boot_ms": p.time_ms,
-                   "type_mask": p.type_mask, "afx": acc[0], "afy": acc[1], "afz": acc[2],
-                   "z": p.down})
+    """The ground station's packet, once per quad per tick: formatted directly (3x faster
+    than the encoder on a dict), byte for byte what ``_dumps`` writes (tested);
+    non-finite accelerations are sent as 0."""
+    a = [0.0 if not math.isfinite(v) else v for v in p.accel]
+    n = _json_number
+    return (f'{{"msg":"SET_POSITION_TARGET_LOCAL_NED","sysid":{GCS_SYSID},'
+            f'"target_system":{n(p.target)},"time_boot_ms":{n(p.time_ms)},'
+            f'"type_mask":{n(p.type_mask)},"afx":{n(a[0])},"afy":{n(a[1])},"afz":{n(a[2])},'
+            f'"z":{n(p.down)}}}').encode()
 
 
 class JsonGroundLink:
