@@ -59,6 +59,28 @@ def test_state_heartbeat_setpoint_round_trip(links):
     assert not sp.hold
 
 
+def test_json_warm_reads_and_sends_nothing():
+    """The prewarm's ``warm``: a waiting datagram stays for the next receive, nothing is sent."""
+    ground = make_ground_link("json")
+    veh = make_vehicle_link("json", 7, ground.address)
+    try:
+        ground.warm()  # nothing heard yet: no error
+        veh.send_state(VehicleState(7, 100, (1.0, 2.0, -10.0), (0.0, 0.0, 0.0)))
+        assert len(_wait(ground.receive, 1)) == 1
+        ground.send(Setpoint(7, 100, TYPE_MASK_ACCEL, (0.5, 0.0, 0.0), -10.0), veh.address)
+        assert len(_wait(veh.receive, 1)) == 1
+        veh.send_state(VehicleState(7, 300, (1.5, 2.0, -10.0), (0.0, 0.0, 0.0)))
+        time.sleep(0.05)
+        for _ in range(3):
+            ground.warm()
+        (msg, _), = _wait(ground.receive, 1)
+        assert msg.time_ms == 300  # peeked at, not consumed
+        assert _wait(veh.receive, 1, timeout=0.1) == []  # the warm-up sent nothing
+    finally:
+        ground.close()
+        veh.close()
+
+
 def test_heartbeat_states():
     assert Heartbeat(1, 6, 136).failsafe  # emergency
     assert Heartbeat(1, 3, 0).landed and Heartbeat(1, 4, 0).landed  # standby / disarmed

@@ -20,9 +20,11 @@ from __future__ import annotations
 
 import json
 import math
+import socket
 
 from runway_rl.runtime.transport import (
     GCS_SYSID,
+    MAX_DATAGRAM,
     Address,
     BadPacket,
     Heartbeat,
@@ -158,12 +160,31 @@ class JsonGroundLink:
     def __init__(self, host: str = "127.0.0.1", port: int = 0):
         self.sock = udp_socket(host, port)
         self.address: Address = self.sock.getsockname()
+        self._last_rx: list[bytes] = []  # the last tick's datagrams, for ``warm``
+        self._last_tx: Setpoint | None = None
 
     def receive(self) -> list[tuple[Message, Address]]:
-        return [(decode(data), addr) for data, addr in drain(self.sock)]
+        got = drain(self.sock)
+        if got:
+            self._last_rx = [data for data, _ in got]
+        return [(decode(data), addr) for data, addr in got]
 
     def send(self, setpoint: Setpoint, addr: Address) -> None:
+        self._last_tx = setpoint
         send_to(self.sock, encode_setpoint(setpoint), addr)
+
+    def warm(self) -> None:
+        """Run the receive and send code without effect: decode the last datagrams, encode
+        the last setpoint, peek at the socket (nothing is read or sent), so that the next
+        tick finds it in the caches (the loop's prewarm)."""
+        for data in self._last_rx:
+            decode(data)
+        if self._last_tx is not None:
+            encode_setpoint(self._last_tx)
+        try:
+            self.sock.recvfrom(MAX_DATAGRAM, socket.MSG_PEEK)
+        except OSError:  # nothing waiting (BlockingIOError), or an ICMP error queued
+            pass
 
     def send_raw(self, data: bytes, addr: Address) -> None:
         send_to(self.sock, data, addr)

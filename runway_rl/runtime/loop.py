@@ -15,7 +15,8 @@ then gets a hold (``hold_repeats`` times: UDP is lossy), also on an exception or
 ``run()`` paces the ticks at 1/dt on the clock (accelerated by its ``time_scale``); a tick
 that overruns skips the slots it missed (the vehicles keep their last command meanwhile, and
 the history says so). It wakes ``prewarm_ms`` before each tick and, until the tick, keeps
-re-running the tile test on a scratch map, the observation and a trained policy on their last
+re-running the link's receive and send code (no packet read or sent), the tile test on a scratch
+map, the observation and a trained policy on their last
 inputs (pure functions: the baselines are not re-run), so that the decision meets warm
 caches: after a sleep the same work is 3-6x slower, and one warm-up followed by an idle
 busy-wait recovers only part of it (RESULTS, issue 15). With ``gc_between_ticks`` (default)
@@ -113,10 +114,14 @@ class GuidanceLoop:
         self._warm_up()
 
     def _warm(self) -> None:
-        """Before a tick: run the tile test on a scratch copy, the observation of the last
-        state and a pure policy on its last input (no state changes), so that the tick finds
-        the code and weights in the caches (after a sleep, other processes have evicted
+        """Before a tick: the link's receive and send code (``warm``, if it has one), the tile
+        test on a scratch copy, the observation of the last state and a pure policy on its
+        last input (no state changes), so that the tick finds the code and weights in the
+        caches (after a sleep, other processes have evicted
         them: 3-6x slower on a shared VM)."""
+        warm_link = getattr(self.link, "warm", None)
+        if warm_link is not None:
+            warm_link()
         with torch.inference_mode():
             self.tiles.warm(self.prev_pos)
             if self._last_state is not None:
