@@ -225,19 +225,27 @@ def test_dagger_round_pairs_sample_as_one_concatenated_dataset():
     g = torch.Generator().manual_seed(0)
     chunks = [(torch.randn(n, 5, generator=g, dtype=torch.float64).float(),
                torch.randn(n, 2, generator=g)) for n in (3, 1, 7)]
-    data = RoundPairs()
-    for o, a in chunks:
-        data.add(o, a)
-    assert len(data) == 11
     idx = torch.tensor([10, 0, 3, 2, 4, 10, 9, 3])
-    obs, lab = data.take(idx)
-    assert torch.equal(obs, torch.cat([c[0] for c in chunks])[idx])
-    assert torch.equal(lab, torch.cat([c[1] for c in chunks])[idx])
+    for limit in (1 << 20, 0):  # joined once per round, and the chunk-by-chunk reads
+        data = RoundPairs(concat_bytes=limit)
+        for o, a in chunks:
+            data.add(o, a)
+        assert len(data) == 11 and (data._joined is None) == (limit == 0)
+        obs, lab = data.take(idx)
+        assert torch.equal(obs, torch.cat([c[0] for c in chunks])[idx])
+        assert torch.equal(lab, torch.cat([c[1] for c in chunks])[idx])
+    small = RoundPairs(concat_bytes=3 * 5 * 4)  # the first chunk fits, the second does not
+    small.add(*chunks[0])
+    assert small._joined is not None
+    small.add(*chunks[1])
+    assert small._joined is None
+    assert torch.equal(small.take(torch.tensor([3, 0]))[0], torch.cat([chunks[1][0], chunks[0][0][:1]]))
     # bf16 storage keeps exactly what bf16 autocast's first layer would see
     half = RoundPairs(torch.bfloat16)
     for o, a in chunks:
         half.add(o, a)
     obs16, lab16 = half.take(idx)
+    assert half._joined is not None and half._joined[0].dtype == torch.bfloat16
     assert obs16.dtype == torch.float32 and torch.equal(lab16, lab)
     assert torch.equal(obs16, obs.to(torch.bfloat16).float())
     assert not torch.equal(obs16, obs)  # it did round

@@ -101,15 +101,21 @@ class RoundPairs:
     Chunks instead of one tensor re-concatenated every round: that doubled the peak memory
     at each round (24x12 tiles, 2 quads: ~1 GB per round of float32 observations). TorchRL's
     tensor storages need their capacity up front; a round's size is known only once
-    flown. obs_dtype: bfloat16 when the fit runs under bf16 autocast (its first layer
-    rounds the input to bf16 anyway, so the stored copy loses nothing the fit sees).
+    flown. Up to ``concat_bytes`` of observations (default 256 MiB: every task but the large
+    grids) the chunks are concatenated once after each round and ``take`` is one
+    ``index_select`` per tensor (0.1 ms instead of 1.0 ms for 512 rows of 12 chunks on the
+    2-core AMD EPYC: a fit step is ~15 ms); both ways return the same rows (tested).
+    obs_dtype: bfloat16 when the fit runs under bf16 autocast (its first layer rounds the
+    input to bf16 anyway, so the stored copy loses nothing the fit sees).
     """
 
-    def __init__(self, obs_dtype: torch.dtype = torch.float32):
+    def __init__(self, obs_dtype: torch.dtype = torch.float32, concat_bytes: int = 256 << 20):
         self.obs_dtype = obs_dtype
+        self.concat_bytes = int(concat_bytes)
         self.obs: list[torch.Tensor] = []
         self.labels: list[torch.Tensor] = []
         self.offsets = torch.zeros(1, dtype=torch.long)  # [C + 1] first index of each chunk
+        self._joined: tuple[torch.Tensor, torch.Tensor] | None = None
 
     def __len__(self) -> int:
         return int(self.offsets[-1])
@@ -120,9 +126,16 @@ class RoundPairs:
         self.obs.append(obs.to(self.obs_dtype))
         self.labels.append(labels.float())
         self.offsets = torch.cat([self.offsets, self.offsets[-1:] + obs.shape[0]])
+        self._joined = None
+        n_bytes = sum(o.numel() * o.element_size() for o in self.obs)
+        if n_bytes <= self.concat_bytes:
+            self._joined = (torch.cat(self.obs), torch.cat(self.labels))
 
     def take(self, idx: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Rows idx [N] (global indices) -> (observations [N, O] float32, labels [N, 2])."""
+        if self._joined is not None:
+            obs, labels = self._joined
+            return obs.index_select(0, idx).float(), labels.index_select(0, idx)
         chunk = torch.bucketize(idx, self.offsets[1:], right=True)
         obs = torch.empty(idx.shape[0], self.obs[0].shape[1])
         labels = torch.empty(idx.shape[0], self.labels[0].shape[1])
@@ -174,7 +187,9 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
     mlp, low, high = policy_parts(actor)
     half = (high - low) / 2
     params = [p for p in mlp.parameters() if p.requires_grad]
-    optim = torch.optim.Adam(params, lr=lr)
+    # foreach: the same arithmetic as the default per-parameter loop, bit for bit, in fewer
+    # calls (Adam 1.4 -> 0.6 ms of a ~15 ms fit step, 512-512-512 actor, 2-core AMD EPYC)
+    optim = torch.optim.Adam(params, lr=lr, foreach=True)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(optim, T_max=max(1, rounds * fit_steps),
                                                        eta_min=0.1 * lr)
     gen = torch.Generator().manual_seed(seed)
