@@ -8,8 +8,9 @@ RESULTS, "Learner throughput"). Everything else (writes, checkpoints, other inde
 slices, ints, negative or out-of-range indices, multi-dimensional storages) is the stock
 path, so a read returns exactly what ``LazyTensorStorage`` returns (tested).
 
-It relies on the storage's private ``_storage`` TensorDict (TorchRL 0.14);
-``tests/test_gather_storage.py`` fails if an upgrade moves it.
+It relies on the storage's private ``_storage`` TensorDict (TorchRL 0.14) and on the
+replay buffer's ``sample`` calling ``get``: ``tests/test_torchrl_internals.py`` fails if an
+upgrade changes either; ``tests/test_d4pg_replay.py`` compares the reads with the stock ones.
 """
 
 from __future__ import annotations

@@ -24,7 +24,6 @@ import socket
 
 from runway_rl.runtime.transport import (
     GCS_SYSID,
-    MAX_DATAGRAM,
     Address,
     BadPacket,
     Heartbeat,
@@ -182,7 +181,7 @@ class JsonGroundLink:
         if self._last_tx is not None:
             encode_setpoint(self._last_tx)
         try:
-            self.sock.recvfrom(MAX_DATAGRAM, socket.MSG_PEEK)
+            self.sock.recvfrom(1, socket.MSG_PEEK)  # a peek never drops the rest of it
         except OSError:  # nothing waiting (BlockingIOError), or an ICMP error queued
             pass
 
