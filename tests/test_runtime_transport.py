@@ -59,10 +59,14 @@ def test_state_heartbeat_setpoint_round_trip(links):
     assert not sp.hold
 
 
-def test_json_warm_reads_and_sends_nothing():
-    """The prewarm's ``warm``: a waiting datagram stays for the next receive, nothing is sent."""
-    ground = make_ground_link("json")
-    veh = make_vehicle_link("json", 7, ground.address)
+@pytest.mark.parametrize("kind", ["json", "mavlink"])
+def test_link_warm_reads_and_sends_nothing(kind):
+    """The prewarm's ``warm``: a waiting datagram stays for the next receive, nothing is sent,
+    no counter or MAVLink sequence number moves."""
+    if kind == "mavlink":
+        pytest.importorskip("pymavlink")
+    ground = make_ground_link(kind)
+    veh = make_vehicle_link(kind, 7, ground.address)
     try:
         ground.warm()  # nothing heard yet: no error
         veh.send_state(VehicleState(7, 100, (1.0, 2.0, -10.0), (0.0, 0.0, 0.0)))
@@ -71,8 +75,14 @@ def test_json_warm_reads_and_sends_nothing():
         assert len(_wait(veh.receive, 1)) == 1
         veh.send_state(VehicleState(7, 300, (1.5, 2.0, -10.0), (0.0, 0.0, 0.0)))
         time.sleep(0.05)
+        seq = getattr(getattr(ground, "codec", None), "enc", None)
+        seq = None if seq is None else seq.seq
+        ignored = ground.ignored
         for _ in range(3):
             ground.warm()
+        assert ground.ignored == ignored
+        if seq is not None:
+            assert ground.codec.enc.seq == seq
         (msg, _), = _wait(ground.receive, 1)
         assert msg.time_ms == 300  # peeked at, not consumed
         assert _wait(veh.receive, 1, timeout=0.1) == []  # the warm-up sent nothing

@@ -103,8 +103,8 @@ class RoundPairs:
     tensor storages need their capacity up front; a round's size is known only once
     flown. Up to ``concat_bytes`` of observations (default 256 MiB: every task but the large
     grids) the chunks are concatenated once after each round and ``take`` is one
-    ``index_select`` per tensor (0.1 ms instead of 1.0 ms for 512 rows of 12 chunks on the
-    2-core AMD EPYC: a fit step is ~15 ms); both ways return the same rows (tested).
+    ``index_select`` per tensor (0.16 ms instead of 1.2-1.4 ms for 512 rows of 12 chunks on
+    the 2-core AMD EPYC, of a 16-19 ms fit step); both ways return the same rows (tested).
     obs_dtype: bfloat16 when the fit runs under bf16 autocast (its first layer rounds the
     input to bf16 anyway, so the stored copy loses nothing the fit sees).
     """
@@ -187,9 +187,7 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
     mlp, low, high = policy_parts(actor)
     half = (high - low) / 2
     params = [p for p in mlp.parameters() if p.requires_grad]
-    # foreach: the same arithmetic as the default per-parameter loop, bit for bit, in fewer
-    # calls (Adam 1.4 -> 0.6 ms of a ~15 ms fit step, 512-512-512 actor, 2-core AMD EPYC)
-    optim = torch.optim.Adam(params, lr=lr, foreach=True)
+    optim = torch.optim.Adam(params, lr=lr)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(optim, T_max=max(1, rounds * fit_steps),
                                                        eta_min=0.1 * lr)
     gen = torch.Generator().manual_seed(seed)

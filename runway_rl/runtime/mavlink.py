@@ -11,6 +11,8 @@ Bad CRC, framing or truncation decode to ``BadPacket("malformed", ...)``.
 
 from __future__ import annotations
 
+import socket
+
 from runway_rl.runtime.transport import (
     AUTOPILOT_COMPID,
     GCS_COMPID,
@@ -81,6 +83,15 @@ class _Codec:
         return out
 
 
+def _pack_setpoint(enc, sp: Setpoint) -> bytes:
+    """SET_POSITION_TARGET_LOCAL_NED bytes of ``sp`` from encoder ``enc`` (its sequence
+    number advances)."""
+    msg = enc.set_position_target_local_ned_encode(
+        sp.time_ms & 0xFFFFFFFF, sp.target, AUTOPILOT_COMPID, MAV_FRAME_LOCAL_NED,
+        sp.type_mask, 0.0, 0.0, sp.down, 0.0, 0.0, 0.0, *sp.accel, 0.0, 0.0)
+    return msg.pack(enc)
+
+
 class MavlinkGroundLink:
     """Ground station socket bound to host:port (port 0: ephemeral)."""
 
@@ -88,6 +99,9 @@ class MavlinkGroundLink:
         self.codec = _Codec(GCS_SYSID, GCS_COMPID)
         self.sock = udp_socket(host, port)
         self.address: Address = self.sock.getsockname()
+        self._last_rx: list[bytes] = []  # the last tick's datagrams, for ``warm``
+        self._last_tx: Setpoint | None = None
+        self._scratch = _Codec(GCS_SYSID, GCS_COMPID).enc  # warm-up packs: own sequence
 
     @property
     def ignored(self) -> int:
@@ -95,17 +109,31 @@ class MavlinkGroundLink:
 
     def receive(self) -> list[tuple[Message, Address]]:
         out = []
-        for data, addr in drain(self.sock):
+        got = drain(self.sock)
+        if got:
+            self._last_rx = [data for data, _ in got]
+        for data, addr in got:
             out.extend((msg, addr) for msg in self.codec.decode(data))
         return out
 
     def send(self, setpoint: Setpoint, addr: Address) -> None:
-        a = self.codec.enc
-        msg = a.set_position_target_local_ned_encode(
-            setpoint.time_ms & 0xFFFFFFFF, setpoint.target, AUTOPILOT_COMPID,
-            MAV_FRAME_LOCAL_NED, setpoint.type_mask, 0.0, 0.0, setpoint.down, 0.0, 0.0, 0.0,
-            *setpoint.accel, 0.0, 0.0)
-        send_to(self.sock, msg.pack(a), addr)
+        self._last_tx = setpoint
+        send_to(self.sock, _pack_setpoint(self.codec.enc, setpoint), addr)
+
+    def warm(self) -> None:
+        """Run the receive and send code without effect (the loop's prewarm): decode the last
+        datagrams (the ignored-message count restored), pack the last setpoint with a scratch
+        encoder (the link's sequence numbers untouched), peek at the socket."""
+        ignored = self.codec.ignored
+        for data in self._last_rx:
+            self.codec.decode(data)
+        self.codec.ignored = ignored
+        if self._last_tx is not None:
+            _pack_setpoint(self._scratch, self._last_tx)
+        try:
+            self.sock.recvfrom(1, socket.MSG_PEEK)  # a peek never drops the rest of it
+        except OSError:  # nothing waiting (BlockingIOError), or an ICMP error queued
+            pass
 
     def send_raw(self, data: bytes, addr: Address) -> None:
         send_to(self.sock, data, addr)
