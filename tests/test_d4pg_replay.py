@@ -156,7 +156,9 @@ def test_gather_storage_reads_what_the_stock_storage_reads(filled):
     for index in (torch.randint(0, filled, (64,), generator=g), torch.tensor([filled - 1, 0, 0]),
                   torch.tensor([-1, 3]), slice(2, 9), 5, [1, 4]):
         got, want = rb.storage.get(index), stock(index)
-        assert got.batch_size == want.batch_size
+        assert got.batch_size == want.batch_size and got.device == want.device
+        assert got["next"].batch_size == want["next"].batch_size
+        assert set(got.keys(True, True)) == set(want.keys(True, True))
         assert (got == want).all(), index
         assert got["next", "terminated"].dtype == torch.bool
     for bad in (torch.tensor([filled]), torch.tensor([0, 10**6])):  # past the stored items

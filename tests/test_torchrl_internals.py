@@ -163,7 +163,8 @@ def test_env_reset_proc_data():
 def test_tensordict_new_unsafe():
     """``RunwayInspectionEnv._output`` builds its output with ``TensorDict._new_unsafe``
     (no per-entry validation): it must still exist and build what the constructor does."""
-    where = "runway_rl.envs.runway_env.RunwayInspectionEnv._output"
+    where = ("runway_rl.envs.runway_env.RunwayInspectionEnv._output and "
+             "runway_rl.d4pg.gather_storage._gather")
     todo = "Build the output with TensorDict(...) (validated, a few µs slower)."
     _require(hasattr(TensorDict, "_new_unsafe"), "TensorDict._new_unsafe exists", where, todo)
     data = {"x": torch.ones(3, 2), "y": torch.zeros(3, 1, dtype=torch.bool)}
