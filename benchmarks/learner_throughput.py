@@ -11,7 +11,9 @@ sizes 42 and 296, with a uniform and a prioritised replay of 1e6 transitions, it
   * the time split: sampling, loss forward, backward, Adam steps, target update, priorities;
   * the floor set by the arithmetic: FLOPs of one update of the paper's D4PG (counted layer
     by layer below) divided by a measured matmul rate (256x400 @ 400x300), and a
-    shape-aware floor (the measured time of every GEMM, each at its own shape). The
+    shape-aware floor (the measured time of every GEMM, each at its own shape). Both are
+    measured before and after each row; the faster reading counts, and a row whose rate
+    moved by more than 10 % says so. The
     learner computes the critic's state part once for its two passes, so it does fewer
     FLOPs than the paper's update ("gflop_per_update_ours"); the floor stays the paper's.
 Prints a table; writes JSON (``--out DIR``) only when asked.
@@ -199,11 +201,17 @@ def main() -> None:
                 learner.step(rb)
             warm = time.perf_counter() - t0
             load = os.getloadavg()[0]
-            rate = matmul_rate()  # measured next to each run: the neighbours come and go
-            floor_simple = rate * 1e9 / f
-            floor_shapes = 1.0 / shape_floor(gemms)
+            # the matmul rate and the per-shape floor are measured before and after the run
+            # (the neighbours come and go; this VM's speed drifts by 1.5x within minutes):
+            # the faster reading sets the floor, the stricter of the two
+            rate0, shapes0 = matmul_rate(), shape_floor(gemms)
             ups, ups_mean = full_step_rate(learner, rb, prioritized, args.reps, args.trials)
             phases = split(learner, rb, prioritized, args.reps)
+            rate1, shapes1 = matmul_rate(), shape_floor(gemms)
+            rate = max(rate0, rate1)
+            floor_simple = rate * 1e9 / f
+            floor_shapes = 1.0 / min(shapes0, shapes1)
+            drift = abs(rate0 - rate1) / rate
             row = {"obs": obs, "replay": "prioritized" if prioritized else "uniform",
                    "compiled": compiled, "first_steps_s": warm, "cpu": cpu,
                    "gflop_per_update_ours": f_ours / 1e9,
@@ -211,7 +219,8 @@ def main() -> None:
                    "updates_per_s_whole_run": ups_mean, "gflop_per_update": f / 1e9,
                    "floor_simple": floor_simple, "floor_shapes": floor_shapes,
                    "frac_simple": ups / floor_simple, "frac_shapes": ups / floor_shapes,
-                   "matmul_gflops": rate, "load": load, "split_ms": phases}
+                   "matmul_gflops": rate, "matmul_gflops_before_after": [rate0, rate1],
+                   "load": load, "split_ms": phases}
             rows.append(row)
             print(f"obs {obs:3d} {row['replay']:11s} {'compiled' if compiled else 'eager':8s}: "
                   f"{ups:6.1f} upd/s (whole run {ups_mean:5.1f}) "
@@ -219,7 +228,10 @@ def main() -> None:
                   f"(matmul rate) {floor_shapes:6.1f} (per-shape) -> "
                   f"{100 * ups / floor_simple:4.0f} % "
                   f"/ {100 * ups / floor_shapes:4.0f} % | " + " ".join(
-                      f"{k} {v:.2f}" for k, v in phases.items()) + " ms", flush=True)
+                      f"{k} {v:.2f}" for k, v in phases.items()) + " ms"
+                  + (f" | matmul rate moved {100 * drift:.0f} % during the row "
+                     f"({rate0:.1f} -> {rate1:.1f}): the machine's speed changed"
+                     if drift > 0.1 else ""), flush=True)
             del rb
     if args.out is not None:
         print("wrote", write_json(args.out / f"learner_throughput_{args.threads}t.json", rows))
