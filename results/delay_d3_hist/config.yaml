@@ -11,6 +11,7 @@ env:
   vel_max: 4.0
   delay_steps: 3
   action_history: true
+  others_history: false
   dynamics: kinematics
   mass: 0.5
   k_i: 0.5
@@ -103,6 +104,12 @@ trainer:
 demos:
   guidance: planner
   replan: step
+  margin: 0.3
+  fault_tolerant: true
+  failure_prob: null
+  failure_window: null
+  orders: all
+  axis_hold: 0.0
   worlds: 256
   steps: 600
   noise: 0.0
@@ -121,8 +128,9 @@ demos:
   dagger_batch: 512
   dagger_lr: 0.001
   dagger_bf16: auto
-name: delay_d3_hist
+  dagger_threads: 0
+name: indoor1q
 seed: 0
 device: auto
 resume: null
-export: results/delay_d3_hist
+export: null
