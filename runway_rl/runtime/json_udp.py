@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import json
 import math
-import socket
 
 from runway_rl.runtime.transport import (
     GCS_SYSID,
@@ -28,9 +27,11 @@ from runway_rl.runtime.transport import (
     BadPacket,
     Heartbeat,
     Message,
+    RecentTraffic,
     Setpoint,
     VehicleState,
     drain,
+    peek,
     send_to,
     udp_socket,
 )
@@ -159,31 +160,24 @@ class JsonGroundLink:
     def __init__(self, host: str = "127.0.0.1", port: int = 0):
         self.sock = udp_socket(host, port)
         self.address: Address = self.sock.getsockname()
-        self._last_rx: list[bytes] = []  # the last tick's datagrams, for ``warm``
-        self._last_tx: Setpoint | None = None
+        self.recent = RecentTraffic()
 
     def receive(self) -> list[tuple[Message, Address]]:
-        got = drain(self.sock)
-        if got:
-            self._last_rx = [data for data, _ in got]
-        return [(decode(data), addr) for data, addr in got]
+        return [(decode(data), addr) for data, addr in self.recent.drain(self.sock)]
 
     def send(self, setpoint: Setpoint, addr: Address) -> None:
-        self._last_tx = setpoint
+        self.recent.tx = setpoint
         send_to(self.sock, encode_setpoint(setpoint), addr)
 
     def warm(self) -> None:
         """Run the receive and send code without effect: decode the last datagrams, encode
         the last setpoint, peek at the socket (nothing is read or sent), so that the next
         tick finds it in the caches (the loop's prewarm)."""
-        for data in self._last_rx:
+        for data in self.recent.rx:
             decode(data)
-        if self._last_tx is not None:
-            encode_setpoint(self._last_tx)
-        try:
-            self.sock.recvfrom(1, socket.MSG_PEEK)  # a peek never drops the rest of it
-        except OSError:  # nothing waiting (BlockingIOError), or an ICMP error queued
-            pass
+        if self.recent.tx is not None:
+            encode_setpoint(self.recent.tx)
+        peek(self.sock)
 
     def send_raw(self, data: bytes, addr: Address) -> None:
         send_to(self.sock, data, addr)

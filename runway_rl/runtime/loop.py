@@ -91,6 +91,7 @@ class GuidanceLoop:
         # a trained policy reads the observation alone: its tensor function, no TensorDict
         self._act = observation_policy(guidance)
         self.addresses = addresses
+        self._warm_link = getattr(link, "warm", None)  # optional in a GroundLink
         self.obs = ObservationBuilder(env_cfg)
         self.tiles = TileMap(self.obs.env)
         q, d = env_cfg.n_agents, env_cfg.delay_steps
@@ -119,9 +120,8 @@ class GuidanceLoop:
         last input (no state changes), so that the tick finds the code and weights in the
         caches (after a sleep, other processes have evicted
         them: 3-6x slower on a shared VM)."""
-        warm_link = getattr(self.link, "warm", None)
-        if warm_link is not None:
-            warm_link()
+        if self._warm_link is not None:
+            self._warm_link()
         with torch.inference_mode():
             self.tiles.warm(self.prev_pos)
             if self._last_state is not None:

@@ -11,8 +11,6 @@ Bad CRC, framing or truncation decode to ``BadPacket("malformed", ...)``.
 
 from __future__ import annotations
 
-import socket
-
 from runway_rl.runtime.transport import (
     AUTOPILOT_COMPID,
     GCS_COMPID,
@@ -22,9 +20,11 @@ from runway_rl.runtime.transport import (
     BadPacket,
     Heartbeat,
     Message,
+    RecentTraffic,
     Setpoint,
     VehicleState,
     drain,
+    peek,
     send_to,
     udp_socket,
 )
@@ -50,8 +50,10 @@ class _Codec:
         self.enc = self.m.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         self.ignored = 0
 
-    def decode(self, data: bytes) -> list[Message]:
-        """The messages of one datagram; its bad bytes, if any, as one BadPacket."""
+    def decode(self, data: bytes, count_ignored: bool = True) -> list[Message]:
+        """The messages of one datagram; its bad bytes, if any, as one BadPacket. Messages
+        the ground station does not use are counted in ``ignored`` (unless count_ignored
+        is false)."""
         parser = self.m.MAVLink(None, srcSystem=GCS_SYSID, srcComponent=GCS_COMPID)
         parser.robust_parsing = True
         try:
@@ -73,7 +75,7 @@ class _Codec:
             elif kind == "SET_POSITION_TARGET_LOCAL_NED":
                 out.append(Setpoint(int(msg.target_system), int(msg.time_boot_ms),
                                     int(msg.type_mask), (msg.afx, msg.afy, msg.afz), msg.z))
-            else:
+            elif count_ignored:
                 self.ignored += 1
         if parser.buf_len() > 0:
             bad.append(f"{parser.buf_len()} bytes left over (truncated packet)")
@@ -99,8 +101,7 @@ class MavlinkGroundLink:
         self.codec = _Codec(GCS_SYSID, GCS_COMPID)
         self.sock = udp_socket(host, port)
         self.address: Address = self.sock.getsockname()
-        self._last_rx: list[bytes] = []  # the last tick's datagrams, for ``warm``
-        self._last_tx: Setpoint | None = None
+        self.recent = RecentTraffic()
         self._scratch = _Codec(GCS_SYSID, GCS_COMPID).enc  # warm-up packs: own sequence
 
     @property
@@ -109,31 +110,23 @@ class MavlinkGroundLink:
 
     def receive(self) -> list[tuple[Message, Address]]:
         out = []
-        got = drain(self.sock)
-        if got:
-            self._last_rx = [data for data, _ in got]
-        for data, addr in got:
+        for data, addr in self.recent.drain(self.sock):
             out.extend((msg, addr) for msg in self.codec.decode(data))
         return out
 
     def send(self, setpoint: Setpoint, addr: Address) -> None:
-        self._last_tx = setpoint
+        self.recent.tx = setpoint
         send_to(self.sock, _pack_setpoint(self.codec.enc, setpoint), addr)
 
     def warm(self) -> None:
         """Run the receive and send code without effect (the loop's prewarm): decode the last
-        datagrams (the ignored-message count restored), pack the last setpoint with a scratch
-        encoder (the link's sequence numbers untouched), peek at the socket."""
-        ignored = self.codec.ignored
-        for data in self._last_rx:
-            self.codec.decode(data)
-        self.codec.ignored = ignored
-        if self._last_tx is not None:
-            _pack_setpoint(self._scratch, self._last_tx)
-        try:
-            self.sock.recvfrom(1, socket.MSG_PEEK)  # a peek never drops the rest of it
-        except OSError:  # nothing waiting (BlockingIOError), or an ICMP error queued
-            pass
+        datagrams (not counting what they hold that is ignored), pack the last setpoint with a
+        scratch encoder (the link's sequence numbers untouched), peek at the socket."""
+        for data in self.recent.rx:
+            self.codec.decode(data, count_ignored=False)
+        if self.recent.tx is not None:
+            _pack_setpoint(self._scratch, self.recent.tx)
+        peek(self.sock)
 
     def send_raw(self, data: bytes, addr: Address) -> None:
         send_to(self.sock, data, addr)

@@ -95,7 +95,9 @@ Address = tuple[str, int]
 
 
 class GroundLink(Protocol):
-    """The ground station's side: one UDP socket for every vehicle."""
+    """The ground station's side: one UDP socket for every vehicle. Optionally ``warm()``:
+    run the receive and send code without effect, before a tick (``GuidanceLoop``'s
+    prewarm; both links here have one, built on ``RecentTraffic`` and ``peek``)."""
 
     address: Address  # bound (host, port)
 
@@ -159,6 +161,31 @@ def drain(sock: socket.socket, limit: int = DRAIN_LIMIT) -> list[tuple[bytes, Ad
         except ConnectionRefusedError:  # ICMP from an earlier send to a closed port
             continue
     return out
+
+
+def peek(sock: socket.socket) -> None:
+    """Look at the socket without reading: a waiting datagram stays whole for the next
+    ``drain`` (the ground links' warm-up runs the receive system call this way)."""
+    try:
+        sock.recvfrom(1, socket.MSG_PEEK)
+    except OSError:  # nothing waiting (BlockingIOError), or an ICMP error queued
+        pass
+
+
+class RecentTraffic:
+    """A ground link's last received datagrams and last sent setpoint: what its ``warm``
+    decodes and encodes again, without effect, before the next tick."""
+
+    def __init__(self):
+        self.rx: list[bytes] = []
+        self.tx: Setpoint | None = None
+
+    def drain(self, sock: socket.socket) -> list[tuple[bytes, Address]]:
+        """``drain(sock)``, keeping the datagrams if there were any."""
+        got = drain(sock)
+        if got:
+            self.rx = [data for data, _ in got]
+        return got
 
 
 def send_to(sock: socket.socket, data: bytes, addr: Address) -> bool:
