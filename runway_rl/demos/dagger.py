@@ -102,9 +102,10 @@ class RoundPairs:
     at each round (24x12 tiles, 2 quads: ~1 GB per round of float32 observations). TorchRL's
     tensor storages need their capacity up front; a round's size is known only once
     flown. Up to ``concat_bytes`` of observations (default 256 MiB: every task but the large
-    grids) the chunks are concatenated once after each round and ``take`` is one
-    ``index_select`` per tensor (0.16 ms instead of 1.2-1.4 ms for 512 rows of 12 chunks on
-    the 2-core AMD EPYC, of a 16-19 ms fit step); both ways return the same rows (tested).
+    grids) the chunks are merged into one after each round (which then replaces them: no
+    second copy) and ``take`` is one ``index_select`` per tensor (0.16 ms instead of 1.2-1.4
+    ms for 512 rows of 12 chunks on the 2-core AMD EPYC, of a 16-19 ms fit step); both ways
+    return the same rows (tested).
     obs_dtype: bfloat16 when the fit runs under bf16 autocast (its first layer rounds the
     input to bf16 anyway, so the stored copy loses nothing the fit sees).
     """
@@ -115,27 +116,29 @@ class RoundPairs:
         self.obs: list[torch.Tensor] = []
         self.labels: list[torch.Tensor] = []
         self.offsets = torch.zeros(1, dtype=torch.long)  # [C + 1] first index of each chunk
-        self._joined: tuple[torch.Tensor, torch.Tensor] | None = None
 
     def __len__(self) -> int:
         return int(self.offsets[-1])
+
+    @property
+    def _joined(self) -> tuple[torch.Tensor, torch.Tensor] | None:
+        """(observations, labels) when the dataset is one chunk, else None."""
+        return (self.obs[0], self.labels[0]) if len(self.obs) == 1 else None
 
     def add(self, obs: torch.Tensor, labels: torch.Tensor) -> None:
         if obs.shape[0] != labels.shape[0]:
             raise ValueError(f"{obs.shape[0]} observations but {labels.shape[0]} labels")
         self.obs.append(obs.to(self.obs_dtype))
         self.labels.append(labels.float())
-        self.offsets = torch.cat([self.offsets, self.offsets[-1:] + obs.shape[0]])
-        self._joined = None
-        n_bytes = sum(o.numel() * o.element_size() for o in self.obs)
-        if n_bytes <= self.concat_bytes:
-            self._joined = (torch.cat(self.obs), torch.cat(self.labels))
+        if sum(o.numel() * o.element_size() for o in self.obs) <= self.concat_bytes:
+            self.obs, self.labels = [torch.cat(self.obs)], [torch.cat(self.labels)]
+        sizes = torch.tensor([0] + [o.shape[0] for o in self.obs])
+        self.offsets = sizes.cumsum(0)
 
     def take(self, idx: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Rows idx [N] (global indices) -> (observations [N, O] float32, labels [N, 2])."""
-        if self._joined is not None:
-            obs, labels = self._joined
-            return obs.index_select(0, idx).float(), labels.index_select(0, idx)
+        if len(self.obs) == 1:
+            return self.obs[0].index_select(0, idx).float(), self.labels[0].index_select(0, idx)
         chunk = torch.bucketize(idx, self.offsets[1:], right=True)
         obs = torch.empty(idx.shape[0], self.obs[0].shape[1])
         labels = torch.empty(idx.shape[0], self.labels[0].shape[1])
