@@ -176,6 +176,29 @@ def test_tensordict_new_unsafe():
              "TensorDict._new_unsafe(source, batch_size, device) result", where, todo)
 
 
+def test_torch_fused_adam_kernel():
+    """``FusedAdamStep`` calls torch's private ``torch._fused_adam_`` (the kernel behind
+    ``Adam(fused=True)``) and ``_foreach_add_`` on the step counters, as torch's
+    ``_fused_adam`` does: the op must keep its arguments, and torch's Adam must still
+    reach it the same way (else the two paths may no longer agree bit for bit)."""
+    from torch.optim import adam
+
+    where = "runway_rl.d4pg.fused_adam_step.FusedAdamStep.step"
+    todo = ("Compare with torch/optim/adam.py's _fused_adam and update the call, or let "
+            "FusedAdamStep.step call optim.step() (~0.1 ms slower per optimiser step).")
+    _require(hasattr(torch, "_fused_adam_"), "torch._fused_adam_ exists", where, todo)
+    schema = str(torch.ops.aten._fused_adam_.default._schema)
+    for arg in ("grads", "exp_avgs", "exp_avg_sqs", "max_exp_avg_sqs", "state_steps",
+                "float lr", "float beta1", "float beta2", "float weight_decay", "float eps",
+                "bool amsgrad", "bool maximize", "grad_scale", "found_inf"):
+        _require(arg in schema, f"torch._fused_adam_ argument {arg!r} ({schema})", where, todo)
+    src = inspect.getsource(adam._fused_adam)
+    _require("torch._foreach_add_(device_state_steps, 1)" in src
+             and "torch._fused_adam_" in src,
+             "torch.optim.adam._fused_adam increments the steps, then calls _fused_adam_",
+             where, todo)
+
+
 def test_multiprocess_collector_procs():
     """``training.collector.dead_workers`` reads the collector's ``procs`` (the worker
     ``multiprocessing.Process`` list) to stop a run whose worker died."""

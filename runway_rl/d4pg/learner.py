@@ -10,6 +10,7 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule
 
+from runway_rl.d4pg.fused_adam_step import FusedAdamStep
 from runway_rl.d4pg.loss import D4PGLoss
 from runway_rl.d4pg.replay import set_beta
 from runway_rl.d4pg.soft_update import ForeachSoftUpdate
@@ -67,6 +68,9 @@ class D4PGLearner:
                                              lr=lr_critic, fused=True)
         self.schedulers = [_scheduler(o, lr_schedule, lr_final, lr_decay_updates)
                            for o in (self.actor_optim, self.critic_optim)]
+        # the same fused kernels without Adam.step's per-call Python (fused_adam_step.py)
+        self._actor_step = FusedAdamStep(self.actor_optim)
+        self._critic_step = FusedAdamStep(self.critic_optim)
         self.bc = (float(bc_weight), float(bc_weight if bc_weight_final is None
                                            else bc_weight_final), int(bc_anneal_updates))
         self.losses = torch.compile(self.loss.losses) if compile else self.loss.losses
@@ -90,13 +94,13 @@ class D4PGLearner:
         inputs = self.loss.tensors(moved)
         out = self.losses(**inputs, bc_weight=self.bc_weight if inputs["demo"] is not None
                           else 0.0)
-        self.actor_optim.zero_grad(set_to_none=True)
-        self.critic_optim.zero_grad(set_to_none=True)
+        self._actor_step.zero_grad()
+        self._critic_step.zero_grad()
         # both backward passes before either step: the actor loss reads the critic weights
         (out["loss_actor"] + out["loss_critic"]).backward()
-        self.critic_optim.step()
+        self._critic_step.step()
         if self.n_updates >= self.actor_warmup:
-            self.actor_optim.step()
+            self._actor_step.step()
         for s in self.schedulers:
             if s is not None:
                 s.step()
