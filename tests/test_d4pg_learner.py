@@ -97,3 +97,16 @@ def test_bad_arguments(kwargs, match):
     critic = make_critic(OBS, 2, n_atoms=11, hidden=(8, 8))
     with pytest.raises(ValueError, match=match):
         D4PGLearner(actor, critic, v_min=0.0, v_max=1.0, n_atoms=11, **kwargs)
+
+
+def test_the_compiled_loss_is_one_graph():
+    """``compile=True`` traces ``losses`` in one piece: no graph break (the target networks
+    are bound before, not inside, the first traced call)."""
+    torch._dynamo.reset()
+    torch.manual_seed(0)
+    actor = make_actor(OBS, Bounded(-2.0, 2.0, (2,)), hidden=(24, 16))
+    critic = make_critic(OBS, 2, n_atoms=11, hidden=(24, 16))
+    learner = D4PGLearner(actor, critic, v_min=-1.0, v_max=4.0, n_atoms=11, compile=True)
+    explained = torch._dynamo.explain(learner.loss.losses)(**learner.loss.tensors(sample(0)))
+    assert explained.graph_break_count == 0, explained.break_reasons
+    assert explained.graph_count == 1

@@ -73,6 +73,10 @@ class D4PGLearner:
         self._critic_step = FusedAdamStep(self.critic_optim)
         self.bc = (float(bc_weight), float(bc_weight if bc_weight_final is None
                                            else bc_weight_final), int(bc_anneal_updates))
+        if compile:
+            # bind the target networks first: their first binding deep-copies modules,
+            # which dynamo cannot trace, and the graph broke into 11 pieces there for good
+            self.loss.target_nets()
         self.losses = torch.compile(self.loss.losses) if compile else self.loss.losses
         self.actor_warmup = int(actor_warmup)
         self.n_updates = 0
