@@ -15,6 +15,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
+import shutil
 import signal
 from pathlib import Path
 
@@ -246,12 +247,18 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False, parts: Run | Non
     return finish(run, best, logger)
 
 
+def dagger_dir(run_dir: Path) -> Path:
+    """Where a run's DAgger rounds are kept until pre-training is done."""
+    return Path(run_dir) / "checkpoints" / "dagger"
+
+
 def pretrain(run: Run, stop: GracefulStop, bar) -> bool:
     """Before collection, in a fresh run: ``demos.dagger_rounds`` DAgger rounds of the
     actor (``demos/dagger.py``), then ``demos.pretrain_updates`` D4PG updates on the
     demonstrations alone; a checkpoint after them. Returns whether it pre-trained.
-    A stop request (Ctrl-C, SIGTERM) ends DAgger between rounds; the checkpoint then
-    records no pre-training, so ``resume=`` pre-trains again from the start."""
+    A stop request (Ctrl-C, SIGTERM) ends DAgger at its next fit step; its completed
+    rounds are in ``<run>/checkpoints/dagger/`` (``demos/dagger_state.py``), and
+    ``resume=`` continues after the last of them (removed once pre-training is done)."""
     d, c = run.cfg.demos, run.counters
     if c.get("pretrained") or (d.dagger_rounds == 0 and d.pretrain_updates == 0):
         return False
@@ -264,7 +271,7 @@ def pretrain(run: Run, stop: GracefulStop, bar) -> bool:
             worlds=d.dagger_worlds, fit_steps=d.dagger_fit_steps, batch_size=d.dagger_batch,
             lr=d.dagger_lr, bf16=d.dagger_bf16, fit_threads=dagger_threads(run.cfg),
             should_stop=lambda: bool(stop.requested), seed=d.seed + run.cfg.seed + 1,
-            **kwargs)
+            state_dir=dagger_dir(run.run_dir), **kwargs)
         run.learner.target_updater.hard_update()  # the target actor starts from the result
     n = d.pretrain_updates if run.demos is not None else 0
     while c["updates"] < n and not stop.requested:
@@ -274,6 +281,7 @@ def pretrain(run: Run, stop: GracefulStop, bar) -> bool:
     if not stop.requested:
         c["pretrained"] = 1
         run.checkpoint()
+        shutil.rmtree(dagger_dir(run.run_dir), ignore_errors=True)  # its rounds are done
         log.info("pre-training done: %d DAgger rounds, %d updates on demonstrations (%.0f s)",
                  d.dagger_rounds, n, run.state.tick())
     return not stop.requested

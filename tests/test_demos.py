@@ -199,24 +199,122 @@ def test_dagger_teaches_the_actor_the_two_by_two_task():
     assert [h["beta"] for h in hist] == pytest.approx([1.0, 0.4, 0.3, 0.2, 0.0])  # + scoring
 
 
-def test_dagger_stops_between_rounds_when_asked():
-    """A stop request (the train loop's Ctrl-C / SIGTERM flag) ends DAgger before the next
-    round: two rounds of ten run, the flag is read before each and once more."""
-    from runway_rl.demos.dagger import dagger_pretrain
-
-    cfg = preset("indoor", tiles_long=2, tiles_wide=2, max_steps=30)
-    env = RunwayInspectionEnv(cfg, batch_size=1)
-    torch.manual_seed(0)
-    actor = make_actor(env.obs_dim, env.agent_action_spec, hidden=(32, 32))
+def _stop_at_call(k):
+    """A ``should_stop`` that answers True from its k-th call on (1-based)."""
     calls = []
 
     def should_stop():
         calls.append(1)
-        return len(calls) > 2
+        return len(calls) >= k
 
-    hist = dagger_pretrain(actor, cfg, "greedy", rounds=10, worlds=8, fit_steps=5,
-                           batch_size=32, seed=0, should_stop=should_stop)
-    assert [h["round"] for h in hist] == [0, 1] and len(calls) == 3
+    return should_stop, calls
+
+
+def _tiny_dagger(seed=0, **kw):
+    from runway_rl.demos.dagger import dagger_pretrain
+
+    cfg = preset("indoor", tiles_long=2, tiles_wide=2, max_steps=30)
+    env = RunwayInspectionEnv(cfg, batch_size=1)
+    torch.manual_seed(seed)
+    actor = make_actor(env.obs_dim, env.agent_action_spec, hidden=(32, 32))
+    args = {"rounds": 3, "worlds": 8, "fit_steps": 5, "batch_size": 32, "seed": 0, **kw}
+    hist = dagger_pretrain(actor, cfg, "greedy", **args)
+    return actor, hist
+
+
+def _weights(actor):
+    return [p.detach().clone() for p in actor.parameters()]
+
+
+@pytest.mark.parametrize("k, rounds_done", [(13, [0, 1]), (10, [0])],
+                         ids=["before-a-round", "mid-fit"])
+def test_dagger_stops_when_asked(k, rounds_done):
+    """A stop request (the train loop's Ctrl-C / SIGTERM flag) is read before each round
+    (1 call) and each fit step (5 calls): the 13th call is before round 2, the 10th in
+    round 1's fit, which is then dropped."""
+    should_stop, calls = _stop_at_call(k)
+    _, hist = _tiny_dagger(rounds=10, should_stop=should_stop)
+    assert [h["round"] for h in hist] == rounds_done and len(calls) == k
+
+
+@pytest.mark.parametrize("k", [10, 13], ids=["stopped-mid-fit", "stopped-between-rounds"])
+def test_dagger_resumes_after_its_last_saved_round_to_the_same_actor(tmp_path, k):
+    """Stopped and called again with the same state_dir (and a freshly initialised actor),
+    DAgger continues after its last completed round and ends with the very actor, history
+    and dataset an uninterrupted run gets; saving changes nothing."""
+    ref, ref_hist = _tiny_dagger()
+    saved, _ = _tiny_dagger(state_dir=tmp_path / "d")
+    assert all(torch.equal(a, b) for a, b in zip(_weights(ref), _weights(saved), strict=True))
+    state = tmp_path / "s"
+    should_stop, _ = _stop_at_call(k)
+    _tiny_dagger(state_dir=state, should_stop=should_stop)
+    assert (state / "state.pt").exists()
+    done = torch.load(state / "state.pt", weights_only=False)["round"]
+    assert done == (0 if k == 10 else 1)
+    resumed, hist = _tiny_dagger(seed=99, state_dir=state)
+    assert all(torch.equal(a, b) for a, b in zip(_weights(ref), _weights(resumed), strict=True))
+    strip = lambda h: [{k2: v for k2, v in r.items() if k2 != "seconds"} for r in h]
+    assert strip(hist) == strip(ref_hist)
+
+
+def test_dagger_state_of_other_settings_is_not_mixed_in(tmp_path, caplog):
+    """Rounds saved with other settings (here fit_steps) are dropped, with a warning that
+    names the setting: the run is the fresh run of the new settings."""
+    should_stop, _ = _stop_at_call(13)
+    _tiny_dagger(state_dir=tmp_path, should_stop=should_stop)
+    fresh, _ = _tiny_dagger(fit_steps=6)
+    with caplog.at_level("WARNING", logger="runway_rl.demos"):
+        other, _ = _tiny_dagger(fit_steps=6, state_dir=tmp_path)
+    assert "other settings (fit_steps)" in caplog.text
+    assert all(torch.equal(a, b) for a, b in zip(_weights(fresh), _weights(other), strict=True))
+
+
+def test_a_run_stopped_in_dagger_resumes_it_and_then_drops_its_rounds(tmp_path, monkeypatch,
+                                                                     caplog):
+    """Ctrl-C during pre-training: the run stops with a checkpoint, ``resume=`` continues
+    DAgger after its saved rounds (not from round 0), and once pre-training is done the
+    rounds' files are gone."""
+    import os
+    import signal
+
+    from conftest import TINY, compose
+
+    from runway_rl.demos import dagger
+    from runway_rl.train import dagger_dir, train
+    from runway_rl.training.interrupt import StopRequested
+    from runway_rl.training.resume import prepare_run
+
+    real, seen = dagger.dagger_pretrain, []
+
+    def interrupted(*args, **kwargs):
+        ask = kwargs["should_stop"]
+        calls = []
+
+        def should_stop():  # Ctrl-C at the 8th check: in round 1's fit
+            calls.append(1)
+            if len(calls) == 8:
+                os.kill(os.getpid(), signal.SIGINT)
+            return ask()
+
+        seen.append(kwargs["state_dir"])
+        return real(*args, **{**kwargs, "should_stop": should_stop})
+
+    monkeypatch.setattr(dagger, "dagger_pretrain", interrupted)
+    run_dir = tmp_path / "run"
+    over = [*TINY, "demos.dagger_rounds=3"]
+    cfg, run, _ = prepare_run(compose(*over), run_dir=run_dir)
+    with pytest.raises(StopRequested):
+        train(cfg, run)
+    state = dagger_dir(run)
+    assert (state / "state.pt").exists() and not (run / "eval.json").exists()
+    assert torch.load(state / "state.pt", weights_only=False)["round"] == 0
+    monkeypatch.setattr(dagger, "dagger_pretrain", real)
+    cfg, run, resume = prepare_run(compose(*over, f"resume={run}"), overrides=[])
+    with caplog.at_level("INFO", logger="runway_rl.demos"):
+        result = train(cfg, run, resume=resume)
+    assert "DAgger resumes after round 0 of 3" in caplog.text
+    assert [h["round"] for h in result["pretraining"]] == [0, 1, 2, 3]
+    assert seen == [state] and not state.exists() and (run / "eval.json").exists()
 
 
 def test_dagger_round_pairs_sample_as_one_concatenated_dataset():

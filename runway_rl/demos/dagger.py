@@ -30,6 +30,7 @@ import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from runway_rl.demos.dagger_state import DaggerState
 from runway_rl.envs import RunwayConfig, RunwayInspectionEnv
 from runway_rl.guidance import Guidance, make_guidance
 
@@ -163,12 +164,18 @@ def cpu_has_bf16() -> bool:
 def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
                     worlds: int, fit_steps: int, batch_size: int = 512, lr: float = 1e-3,
                     seed: int = 0, bf16: str = "auto", fit_threads: int | None = None,
-                    should_stop=None, **guidance_kwargs) -> list[dict]:
+                    should_stop=None, state_dir: str | Path | None = None,
+                    **guidance_kwargs) -> list[dict]:
     """Run ``rounds`` DAgger rounds on ``actor`` (trained in place); returns one dict
     per round (round, beta, data, loss, success of the round's flights, seconds).
 
-    should_stop: a callable checked before each round (e.g. Ctrl-C seen): when it returns
-    true the rounds end there and the best actor so far is kept.
+    should_stop: a callable checked before each round and each fit step (e.g. Ctrl-C
+    seen): when it returns true the rounds end there (a round stopped mid-fit is dropped)
+    and the best actor so far is kept.
+
+    state_dir: where each completed round is saved (``dagger_state.DaggerState``); a call
+    that finds a saved state with the same settings continues after its last round, to
+    the same actor as an uninterrupted run. None: nothing is saved.
 
     bf16: "on" fits under ``torch.autocast`` to bfloat16 (weights stay float32), "off"
     in float32, "auto" on when the CPU has native bf16 (~3x faster fits on an AMX Xeon).
@@ -204,8 +211,26 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
     # every flight; the later fits flew 1 s faster indoors with two quads)
     best = (-1.0, -float("inf"), None)
     t0 = time.perf_counter()
-    for r in range(rounds + 1):
-        if should_stop is not None and should_stop():
+    start = 0
+    store = None if state_dir is None else DaggerState(state_dir, {
+        "rounds": rounds, "worlds": worlds, "fit_steps": fit_steps, "batch_size": batch_size,
+        "lr": lr, "seed": seed, "bf16": use_bf16, "guidance": guidance,
+        "guidance_kwargs": repr(sorted(guidance_kwargs.items())), "task": repr(env_cfg)})
+    saved = None if store is None else store.load()
+    if saved is not None:
+        mlp.load_state_dict(saved["mlp"])
+        optim.load_state_dict(saved["optim"])
+        sched.load_state_dict(saved["sched"])
+        gen.set_state(saved["gen"])
+        best, history = saved["best"], saved["history"]
+        for o, a in saved.pop("pairs"):
+            data.add(o, a)
+        start, t0 = saved["round"] + 1, t0 - saved["elapsed"]
+        log.info("DAgger resumes after round %d of %d (%d pairs, from %s)", saved["round"],
+                 rounds, len(data), store.dir)
+    stop = should_stop if should_stop is not None else (lambda: False)
+    for r in range(start, rounds + 1):
+        if stop():
             log.warning("DAgger stopped before round %d of %d", r, rounds)
             break
         beta = 1.0 if r == 0 else 0.0 if r == rounds else max(0.0, 0.5 - 0.1 * r)
@@ -219,11 +244,17 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
                             "flight_solve_s": solve_s, "seconds": time.perf_counter() - t0})
             break
         data.add(o, a)
+        if store is not None:
+            store.save_round(r, o.to(data.obs_dtype), a.float())
         del o, a
         flight_threads = torch.get_num_threads()
         torch.set_num_threads(fit_threads or flight_threads)
+        stopped = False
         try:
             for _ in range(fit_steps):
+                if stop():
+                    stopped = True
+                    break
                 x, y = data.take(torch.randint(0, len(data), (batch_size,), generator=gen))
                 with torch.autocast("cpu", dtype=torch.bfloat16, enabled=use_bf16):
                     raw = mlp(x)
@@ -235,12 +266,20 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
                 sched.step()
         finally:
             torch.set_num_threads(flight_threads)
+        if stopped:
+            log.warning("DAgger stopped during round %d of %d (its fit is dropped)", r, rounds)
+            break
         history.append({"round": r, "beta": beta, "data": len(data), "bf16": use_bf16,
                         "loss": float(loss.detach()), "flight_success": success,
                         "flight_solve_s": solve_s, "seconds": time.perf_counter() - t0})
         log.info("DAgger round %d (beta %.1f): %d pairs, loss %.4f, round's flights %.1f %% "
                  "solved in %.2f s, %.0f s", r, beta, len(data), history[-1]["loss"],
                  100 * success, solve_s, history[-1]["seconds"])
+        if store is not None:
+            store.save_state({"round": r, "mlp": mlp.state_dict(), "optim": optim.state_dict(),
+                              "sched": sched.state_dict(), "gen": gen.get_state(),
+                              "best": best, "history": history,
+                              "elapsed": time.perf_counter() - t0})
     if best[2] is not None:
         mlp.load_state_dict(best[2])
         log.info("DAgger: kept the actor whose flights solved %.1f %% in %.2f s (last fit: "
