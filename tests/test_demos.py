@@ -2,6 +2,8 @@
 configured share of them, the Q-filter keeps exactly the demonstrations the critic
 prefers, and the behaviour-cloning gradient reaches the actor only."""
 
+import warnings
+
 import pytest
 import torch
 from tensordict import TensorDict
@@ -142,7 +144,9 @@ def test_each_batch_holds_the_configured_share_of_demonstrations():
     real_prio = replay.update_tensordict_priority
     replay.update_tensordict_priority = lambda s: (priorities.append(s), real_prio(s))[1]
     for share, n_demo in ((0.25, 16), (0.5, 32), (1.0, 64), (0.0, 0)):
-        metrics = learner.step(replay, demos, share)
+        with warnings.catch_warnings():  # no warning escapes a step (TorchRL warns of the split)
+            warnings.simplefilter("error")
+            metrics = learner.step(replay, demos, share)
         s = seen[-1]
         assert s.numel() == 64
         marked = s["agents", "observation"][:, 0] == -1.0

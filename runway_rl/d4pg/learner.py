@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any
 
 import torch
@@ -134,11 +135,14 @@ class D4PGLearner:
                 replay.update_tensordict_priority(sample)
             return metrics
         n_main = replay.batch_size - n_demo
-        from_demos = demos.sample(n_demo).exclude("index", "priority_weight")
+        with warnings.catch_warnings():
+            # both buffers are sampled below their constructor's batch size on purpose
+            warnings.filterwarnings("ignore", message="Got conflicting batch_sizes")
+            from_demos = demos.sample(n_demo).exclude("index", "priority_weight")
+            main = replay.sample(n_main) if n_main else None
         from_demos.set("demo", torch.ones(n_demo, dtype=torch.bool))
-        if n_main == 0:
+        if main is None:
             return self.update(from_demos)
-        main = replay.sample(n_main)
         weights = main.get("priority_weight", None)
         keep = from_demos.keys(True, True)
         main_part = main.select(*keep, strict=False)
