@@ -256,7 +256,7 @@ def pretrain(run: Run, stop: GracefulStop, bar) -> bool:
     """Before collection, in a fresh run: ``demos.dagger_rounds`` DAgger rounds of the
     actor (``demos/dagger.py``), then ``demos.pretrain_updates`` D4PG updates on the
     demonstrations alone; a checkpoint after them. Returns whether it pre-trained.
-    A stop request (Ctrl-C, SIGTERM) ends DAgger at its next fit step; its completed
+    A stop request (Ctrl-C, SIGTERM) ends DAgger within one flight or fit step; its completed
     rounds are in ``<run>/checkpoints/dagger/`` (``demos/dagger_state.py``), and
     ``resume=`` continues after the last of them (removed once pre-training is done)."""
     d, c = run.cfg.demos, run.counters

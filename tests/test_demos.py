@@ -230,19 +230,54 @@ def _weights(actor):
     return [p.detach().clone() for p in actor.parameters()]
 
 
-@pytest.mark.parametrize("k, rounds_done", [(13, [0, 1]), (10, [0])],
-                         ids=["before-a-round", "mid-fit"])
-def test_dagger_stops_when_asked(k, rounds_done):
-    """A stop request (the train loop's Ctrl-C / SIGTERM flag) is read before each round
-    (1 call) and each fit step (5 calls): the 13th call is before round 2, the 10th in
-    round 1's fit, which is then dropped."""
+@pytest.fixture(scope="module")
+def stop_calls():
+    """Where the stop checks of the tiny DAgger fall: for each round, the number of checks
+    made when its flights start and when they end (its 5 fit steps check after those)."""
+    from runway_rl.demos import dagger
+
+    calls, marks, real = [], [], dagger.fly_round
+
+    def fly(*args, **kwargs):
+        start = len(calls)
+        out = real(*args, **kwargs)
+        marks.append((start, len(calls)))
+        return out
+
+    dagger.fly_round = fly
+    try:
+        _tiny_dagger(should_stop=lambda: calls.append(1) and False)
+    finally:
+        dagger.fly_round = real
+    return marks
+
+
+def _stop_point(marks, where):
+    """(k, the rounds that complete) for a stop at the k-th check: before round 2, in round
+    1's flights, or in round 1's fit."""
+    return {"before-round-2": (marks[2][0], [0, 1]), "in-flights": (marks[1][0] + 2, [0]),
+            "in-fit": (marks[1][1] + 3, [0])}[where]
+
+
+@pytest.mark.parametrize("where", ["before-round-2", "in-flights", "in-fit"])
+def test_dagger_stops_when_asked(stop_calls, where, caplog):
+    """A stop request (the train loop's Ctrl-C / SIGTERM flag) is read before each round,
+    at each flight step and each fit step; a round stopped in its flights or its fit is
+    dropped."""
+    k, done = _stop_point(stop_calls, where)
     should_stop, calls = _stop_at_call(k)
-    _, hist = _tiny_dagger(rounds=10, should_stop=should_stop)
-    assert [h["round"] for h in hist] == rounds_done and len(calls) == k
+    with caplog.at_level("WARNING", logger="runway_rl.demos"):
+        _, hist = _tiny_dagger(rounds=3, should_stop=should_stop)
+    assert [h["round"] for h in hist] == done and len(calls) == k
+    said = {"before-round-2": "stopped before round 2 of 3",
+            "in-flights": "stopped during round 1 of 3 (its flights are dropped)",
+            "in-fit": "stopped during round 1 of 3 (its fit is dropped)"}[where]
+    assert said in caplog.text
 
 
-@pytest.mark.parametrize("k", [10, 13], ids=["stopped-mid-fit", "stopped-between-rounds"])
-def test_dagger_resumes_after_its_last_saved_round_to_the_same_actor(tmp_path, k):
+@pytest.mark.parametrize("where", ["before-round-2", "in-flights", "in-fit"])
+def test_dagger_resumes_after_its_last_saved_round_to_the_same_actor(tmp_path, stop_calls,
+                                                                     where):
     """Stopped and called again with the same state_dir (and a freshly initialised actor),
     DAgger continues after its last completed round and ends with the very actor, history
     and dataset an uninterrupted run gets; saving changes nothing."""
@@ -250,21 +285,20 @@ def test_dagger_resumes_after_its_last_saved_round_to_the_same_actor(tmp_path, k
     saved, _ = _tiny_dagger(state_dir=tmp_path / "d")
     assert all(torch.equal(a, b) for a, b in zip(_weights(ref), _weights(saved), strict=True))
     state = tmp_path / "s"
+    k, done = _stop_point(stop_calls, where)
     should_stop, _ = _stop_at_call(k)
     _tiny_dagger(state_dir=state, should_stop=should_stop)
-    assert (state / "state.pt").exists()
-    done = torch.load(state / "state.pt", weights_only=False)["round"]
-    assert done == (0 if k == 10 else 1)
+    assert torch.load(state / "state.pt", weights_only=False)["round"] == done[-1]
     resumed, hist = _tiny_dagger(seed=99, state_dir=state)
     assert all(torch.equal(a, b) for a, b in zip(_weights(ref), _weights(resumed), strict=True))
     strip = lambda h: [{k2: v for k2, v in r.items() if k2 != "seconds"} for r in h]
     assert strip(hist) == strip(ref_hist)
 
 
-def test_dagger_state_of_other_settings_is_not_mixed_in(tmp_path, caplog):
+def test_dagger_state_of_other_settings_is_not_mixed_in(tmp_path, caplog, stop_calls):
     """Rounds saved with other settings (here fit_steps) are dropped, with a warning that
     names the setting: the run is the fresh run of the new settings."""
-    should_stop, _ = _stop_at_call(13)
+    should_stop, _ = _stop_at_call(_stop_point(stop_calls, "before-round-2")[0])
     _tiny_dagger(state_dir=tmp_path, should_stop=should_stop)
     fresh, _ = _tiny_dagger(fit_steps=6)
     with caplog.at_level("WARNING", logger="runway_rl.demos"):
@@ -294,9 +328,9 @@ def test_a_run_stopped_in_dagger_resumes_it_and_then_drops_its_rounds(tmp_path, 
         ask = kwargs["should_stop"]
         calls = []
 
-        def should_stop():  # Ctrl-C at the 8th check: in round 1's fit
-            calls.append(1)
-            if len(calls) == 8:
+        def should_stop():  # Ctrl-C in round 1's flights, once round 0 is saved
+            if not calls and (kwargs["state_dir"] / "state.pt").exists():
+                calls.append(1)
                 os.kill(os.getpid(), signal.SIGINT)
             return ask()
 
@@ -370,7 +404,7 @@ def test_dagger_keeps_the_fastest_of_the_most_successful_actors(monkeypatch):
     scores = iter([(1.0, 9.0)] * 5 + [(1.0, 4.0), (0.99, 3.0), (1.0, 3.5)])
     seen = []
 
-    def fake_round(actor_, pilot, env_, beta, gen, score_failed=True):
+    def fake_round(actor_, pilot, env_, beta, gen, score_failed=True, should_stop=None):
         seen.append(first.detach().clone())  # the weights this round's flights score
         success, solve_s = next(scores)
         return torch.randn(4, env.obs_dim), torch.zeros(4, 2), success, solve_s

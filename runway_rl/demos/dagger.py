@@ -52,11 +52,12 @@ def label_with(guidance: Guidance, env: RunwayInspectionEnv, td: TensorDict) -> 
 
 
 def fly_round(actor, guidance: Guidance, env: RunwayInspectionEnv, beta: float,
-              generator: torch.Generator, score_failed: bool = True
-              ) -> tuple[torch.Tensor, torch.Tensor, float, float]:
+              generator: torch.Generator, score_failed: bool = True, should_stop=None
+              ) -> tuple[torch.Tensor, torch.Tensor, float, float] | None:
     """One round: (observations [N, O], labels [N, 2], success rate of the round's
     episodes, their mean solve time s over the solved ones, inf if none). Each world
-    flies one episode under the guidance (probability beta) or the actor.
+    flies one episode under the guidance (probability beta) or the actor. None when
+    ``should_stop()`` (checked every step) turned true before the flights ended.
 
     score_failed: False scores only the episodes in which every quad worked to the end
     (a failure-intolerant teacher is not meant to finish the others; their count varies
@@ -72,6 +73,8 @@ def fly_round(actor, guidance: Guidance, env: RunwayInspectionEnv, beta: float,
         steps = torch.zeros(b)
         all_worked = torch.ones(b, dtype=torch.bool)
         for _ in range(env.cfg.max_steps):
+            if should_stop is not None and should_stop():
+                return None
             label = label_with(guidance, env, td)
             mine = actor(td.clone()).get(ACTION)
             alive = td.get(ALIVE).reshape(b, q)
@@ -169,9 +172,9 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
     """Run ``rounds`` DAgger rounds on ``actor`` (trained in place); returns one dict
     per round (round, beta, data, loss, success of the round's flights, seconds).
 
-    should_stop: a callable checked before each round and each fit step (e.g. Ctrl-C
-    seen): when it returns true the rounds end there (a round stopped mid-fit is dropped)
-    and the best actor so far is kept.
+    should_stop: a callable checked before each round, each flight step and each fit step
+    (e.g. Ctrl-C seen): when it returns true the rounds end there (a round stopped in its
+    flights or its fit is dropped) and the best actor so far is kept.
 
     state_dir: where each completed round is saved (``dagger_state.DaggerState``); a call
     that finds a saved state with the same settings continues after its last round, to
@@ -235,8 +238,13 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
             break
         beta = 1.0 if r == 0 else 0.0 if r == rounds else max(0.0, 0.5 - 0.1 * r)
         env = RunwayInspectionEnv(env_cfg, batch_size=worlds, seed=seed + 1000 * r)
-        o, a, success, solve_s = fly_round(actor, pilot, env, beta, gen,
-                                           score_failed=score_failed)
+        flown = fly_round(actor, pilot, env, beta, gen, score_failed=score_failed,
+                          should_stop=stop)
+        if flown is None:
+            log.warning("DAgger stopped during round %d of %d (its flights are dropped)", r,
+                        rounds)
+            break
+        o, a, success, solve_s = flown
         if beta == 0.0 and (success, -solve_s) > best[:2]:
             best = (success, -solve_s, copy.deepcopy(mlp.state_dict()))
         if r == rounds:  # the last flight only scores the last fit

@@ -13,7 +13,8 @@ Layout of ``state_dir`` (the train loop uses ``<run>/checkpoints/dagger/``):
 resume checks the settings (rounds, worlds, fit steps, batch, lr, seed, bf16, teacher and
 its options, the task): where they differ it starts again (logged) rather than mix two
 schedules. Resumed, the rounds produce the same actor to the bit as an uninterrupted
-run (tested): a round interrupted mid-fit is flown again from the state before it.
+run (tested): a round interrupted in its flights or its fit is flown again from the state
+before it.
 """
 
 from __future__ import annotations
