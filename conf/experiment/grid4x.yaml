@@ -9,3 +9,10 @@ env:
   tiles_wide: 8
   max_steps: 1000
   failure_prob: 0.5
+demos:
+  orders: position   # the teacher of outdoor2q: the quads keep their order along the stripes
+  margin: 0.3
+  # three times the default fit per round: the 142-input observation underfits at 2000 steps
+  # (loss 0.027 against 0.058 on round 0's flights); its clone finishes 56.6 % of the flights
+  # against 14.5 % (RESULTS, "Grid size", session 12; one seed)
+  dagger_fit_steps: 6000

@@ -11,6 +11,7 @@ env:
   vel_max: 5.0
   delay_steps: 3
   action_history: true
+  others_history: false
   dynamics: kinematics
   mass: 0.5
   k_i: 0.5
@@ -103,6 +104,12 @@ trainer:
 demos:
   guidance: planner
   replan: step
+  margin: 0.3
+  fault_tolerant: true
+  failure_prob: null
+  failure_window: null
+  orders: position
+  axis_hold: 0.0
   worlds: 256
   steps: 600
   noise: 0.0
@@ -117,12 +124,13 @@ demos:
   pretrain_updates: 0
   dagger_rounds: 12
   dagger_worlds: 256
-  dagger_fit_steps: 2000
+  dagger_fit_steps: 6000
   dagger_batch: 512
   dagger_lr: 0.001
   dagger_bf16: auto
+  dagger_threads: 1
 name: grid4x
 seed: 0
 device: auto
 resume: null
-export: results/grid4x
+export: null
