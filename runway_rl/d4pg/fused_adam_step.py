@@ -13,8 +13,9 @@ the state: ``state_dict`` / ``load_state_dict`` and the learning-rate schedulers
 
 The stock ``optim.step()`` runs instead whenever the fast path does not apply: the first
 step (it creates the state), several parameter groups, an option the fast path does not
-forward (amsgrad, differentiable, capturable, decoupled weight decay), a parameter
-without a gradient, or state that changed since the lists were made (``load_state_dict``).
+forward (amsgrad, differentiable, capturable, decoupled weight decay), or a parameter
+without a gradient. The lists are made again when ``load_state_dict`` has replaced the
+optimiser's state and param group.
 """
 
 from __future__ import annotations
@@ -32,28 +33,27 @@ class FusedAdamStep:
             raise ValueError("FusedAdamStep needs a torch.optim.Adam built with fused=True")
         self.optim = optim
         self._lists = None  # (params, exp_avgs, exp_avg_sqs, steps) once the state exists
-        self._state_ids = None
+        self._for = None  # the (state, param group) objects the lists were made from
 
     def _fast_lists(self):
-        """The cached tensor lists, rebuilt when the optimiser's state tensors changed;
-        None where the fast path does not apply."""
+        """The cached tensor lists; rebuilt when the optimiser's state or param group is a
+        new object (``load_state_dict`` replaces both), None where the fast path does not
+        apply."""
         o = self.optim
         if len(o.param_groups) != 1:
             return None
         g = o.param_groups[0]
+        if self._lists is not None and self._for[0] is o.state and self._for[1] is g:
+            return self._lists
         if (g.get("amsgrad") or g.get("differentiable") or g.get("capturable")
                 or g.get("decoupled_weight_decay") or g.get("foreach") or not g.get("fused")):
             return None
-        params = g["params"]
-        states = [o.state.get(p) for p in params]
+        states = [o.state.get(p) for p in g["params"]]
         if any(not s or "step" not in s for s in states):
             return None  # the first step creates the state
-        ids = tuple(id(t) for p, s in zip(params, states, strict=True)
-                    for t in (p, s["exp_avg"], s["exp_avg_sq"], s["step"]))
-        if ids != self._state_ids:
-            self._lists = (list(params), [s["exp_avg"] for s in states],
-                           [s["exp_avg_sq"] for s in states], [s["step"] for s in states])
-            self._state_ids = ids
+        self._lists = (list(g["params"]), [s["exp_avg"] for s in states],
+                       [s["exp_avg_sq"] for s in states], [s["step"] for s in states])
+        self._for = (o.state, g)
         return self._lists
 
     def step(self) -> None:

@@ -251,9 +251,10 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
             history.append({"round": r, "beta": beta, "flight_success": success,
                             "flight_solve_s": solve_s, "seconds": time.perf_counter() - t0})
             break
+        o, a = o.to(data.obs_dtype), a.float()  # as the dataset keeps them (once)
         data.add(o, a)
         if store is not None:
-            store.save_round(r, o.to(data.obs_dtype), a.float())
+            store.save_round(r, o, a)
         del o, a
         flight_threads = torch.get_num_threads()
         torch.set_num_threads(fit_threads or flight_threads)

@@ -45,9 +45,10 @@ class DaggerState:
         if not path.exists():
             return None
         state = torch.load(path, weights_only=False)
-        if state.get("settings") != self.settings:
-            changed = sorted(k for k in set(state.get("settings", {})) | set(self.settings)
-                             if state.get("settings", {}).get(k) != self.settings.get(k))
+        saved = state.get("settings", {})
+        if saved != self.settings:
+            changed = sorted(k for k in saved.keys() | self.settings.keys()
+                             if saved.get(k) != self.settings.get(k))
             log.warning("DAgger: the saved rounds in %s were made with other settings (%s): "
                         "starting again", self.dir, ", ".join(changed))
             self.clear()
