@@ -143,3 +143,42 @@ def test_windowed_and_dense_inspection_agree(grid, monkeypatch):
     # and both agree with the per-segment reference
     seg = segment_hits(p0.permute(1, 2, 0), p1.permute(1, 2, 0), ex, ey).any(0)  # [B, S_L, S_W]
     assert torch.equal(dense.bool(), tiles.bool() | seg.flatten(1))
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_the_scalar_rule_decides_as_touch_scores_to_the_bit(dtype):
+    """``segment_touches_tile`` (the ground station's per-tile test) against
+    ``touch_scores`` on 4000 segments of the outdoor-sized grid, tested against every
+    tile: ends snapped to edges and corners half of the time, some of length 0, some
+    along an edge, 500 on lines through a corner (the rounding decides their side). Same decision everywhere, and the boundary is exercised (scores of
+    exactly 0 occur)."""
+    from runway_rl.envs.coverage import segment_touches_tile, touch_scores
+
+    ex, ey = tile_edges(60.0, 30.0, 8, 4, dtype=dtype)
+    size = torch.tensor([7.5, 7.5], dtype=dtype)
+    lo = torch.tensor([-30.0, -15.0], dtype=dtype) - size
+    span = torch.tensor([10.0, 6.0], dtype=dtype) * size
+    g = torch.Generator().manual_seed(5)
+    p0 = lo + torch.rand(4000, 2, generator=g, dtype=dtype) * span
+    p1 = p0 + (torch.rand(4000, 2, generator=g, dtype=dtype) - 0.5) * size * 3
+    p1[::7] = p0[::7]  # length 0
+    p1[1::11, 1] = p0[1::11, 1]  # horizontal
+    for p in (p0, p1):
+        snap = torch.rand(p.shape, generator=g) < 0.5
+        p.copy_(torch.where(snap, lo + torch.round((p - lo) / size) * size, p))
+    p1[2::13] = p0[2::13] + size  # diagonal through corners
+    # lines through a corner at random slopes: after rounding the ends, the corner's side
+    # is decided by the rounding of the products (float32's, not float64's)
+    corner = lo + torch.randint(1, 9, (500, 2), generator=g).to(dtype) * size
+    d = torch.rand(500, 2, generator=g, dtype=torch.float64) - 0.5
+    p0[-500:] = (corner - d * 3.3).to(dtype)
+    p1[-500:] = (corner + d * 7.1).to(dtype)
+    score = touch_scores(p0.t().contiguous(), p1.t().contiguous(), ex, ey)  # [8, 4, N]
+    expected = (score >= 0).tolist()
+    exl, eyl = ex.tolist(), ey.tolist()
+    got = [[[segment_touches_tile(*a, *b, exl[j], exl[j + 1], eyl[k], eyl[k + 1], dtype)
+             for a, b in zip(p0.tolist(), p1.tolist())] for k in range(4)] for j in range(8)]
+    assert got == expected
+    assert int((score == 0).sum()) > 100 and 1000 < int((score >= 0).sum()) < score.numel() / 2
+    with pytest.raises(TypeError, match="dtype must be float32 or float64"):
+        segment_touches_tile(0, 0, 1, 1, 0, 1, 0, 1, torch.float16)

@@ -94,6 +94,41 @@ def test_the_bounding_box_check_never_changes_what_is_marked(name, shape):
     assert skipped > 40 and tested > 100, (skipped, tested)
 
 
+def test_the_map_marks_as_the_env_on_lines_through_corners_and_falls_back_when_unsure():
+    """Segments on lines through tile corners at random slopes (their ends rounded to
+    float32, so the rounding of the test's products decides the corner's side): the map
+    marks what the env's ``inspect_tiles`` marks. A segment from 1e10 m away (beyond the
+    scalar rule's range) goes to the env's own test, with the same result."""
+    from runway_rl.envs.inspection import inspect_tiles
+    from runway_rl.envs.state import transposed
+
+    cfg = preset("outdoor", n_agents=2)
+    env = RunwayInspectionEnv(cfg, batch_size=1)
+    ex, ey = env.edges_x, env.edges_y
+    g = torch.Generator().manual_seed(11)
+    for episode in range(30):
+        tiles, plain = TileMap(env), TileMap(env).tiles
+        for _ in range(10):
+            j = torch.randint(0, ex.numel(), (2,), generator=g)
+            k = torch.randint(0, ey.numel(), (2,), generator=g)
+            corner = torch.stack([ex[j], ey[k]], dim=1).double()  # [2 quads, 2]
+            d = torch.rand(2, 2, generator=g, dtype=torch.float64) - 0.5
+            p0, p1 = (corner - d * 4.7).float(), (corner + d * 6.1).float()
+            tiles.mark(p0, p1, [True, True])
+            inspect_tiles(plain, transposed(p0.unsqueeze(0)), transposed(p1.unsqueeze(0)), ex, ey)
+            assert torch.equal(tiles.tiles, plain), episode
+        assert tiles.fallbacks == 0
+    tiles, plain = TileMap(env), TileMap(env).tiles
+    p0, p1 = torch.tensor([[-1e10, 1.0], [0.0, 0.0]]), torch.tensor([[1e10, 1.0], [0.0, 0.0]])
+    new = tiles.mark(p0, p1, [True, False])
+    inspect_tiles(plain, transposed(torch.where(torch.tensor([[True], [False]]), p0,
+                                                env.park).unsqueeze(0)),
+                  transposed(torch.where(torch.tensor([[True], [False]]), p1,
+                                         env.park).unsqueeze(0)), ex, ey)
+    assert tiles.fallbacks == 1 and torch.equal(tiles.tiles, plain)
+    assert len(new) == cfg.tiles_long  # the whole row at y = 1 m
+
+
 def test_a_trained_policy_runs_as_a_tensor_function_of_the_observation():
     """The loop's fast path: the actor's MLP and bounds called on the observation give the
     actor module's actions (same float32 ops); a classical guidance keeps the TensorDict."""

@@ -18,6 +18,7 @@ positions [..., 2].
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
 # stands in for ±inf in the folded bounding-box test: far above any |Δ · (edge − p)|
@@ -59,6 +60,40 @@ def touch_scores(p0: torch.Tensor, p1: torch.Tensor, edges_x: torch.Tensor,
     # not all corners strictly on one side: min_c s <= 0 <= max_c s
     score = bx_hi.unsqueeze(1) - ay_lo.unsqueeze(0)  # −(min_c s)
     return torch.minimum(score, ay_hi.unsqueeze(0) - bx_lo.unsqueeze(1), out=score)
+
+
+def _round_to(dtype: torch.dtype):
+    """Rounds a Python float to ``dtype`` (float32: a numpy float32 scalar, whose arithmetic
+    rounds each operation as torch's float32 kernels do)."""
+    if dtype == torch.float32:
+        return np.float32
+    if dtype == torch.float64:
+        return float
+    raise TypeError(f"segment_touches_tile: dtype must be float32 or float64 (got {dtype})")
+
+
+def segment_touches_tile(x0: float, y0: float, x1: float, y1: float, ex0: float, ex1: float,
+                         ey0: float, ey1: float, dtype: torch.dtype = torch.float32) -> bool:
+    """``touch_scores``' rule for one segment (x0, y0) → (x1, y1) and one tile [ex0, ex1] x
+    [ey0, ey1] (m), in Python scalars: True iff ``touch_scores`` scores them >= 0.
+
+    For the ground station, which tests a handful of tiles per tick and would otherwise pay
+    ~25 tensor operations for them. Bit for bit the same decision (tested against
+    ``touch_scores`` on segments that end on edges and corners): the inputs must be finite
+    values of ``dtype`` with magnitudes below ~1e12 m (as ``touch_scores``' own); every
+    product is rounded to ``dtype`` as torch rounds it (one exact double operation then one
+    rounding to float32 is float32's own result), and a difference's sign is its operands'
+    order, so the bounding-box terms and the final ``min_c s <= 0 <= max_c s`` are
+    comparisons.
+    """
+    if not (ex0 <= max(x0, x1) and min(x0, x1) <= ex1
+            and ey0 <= max(y0, y1) and min(y0, y1) <= ey1):
+        return False
+    r = _round_to(dtype)
+    dx, dy = r(x1 - x0), r(y1 - y0)
+    b0, b1 = r(r(ex0 - x0) * dy), r(r(ex1 - x0) * dy)  # bx at the tile's two x-edges
+    a0, a1 = r(r(ey0 - y0) * dx), r(r(ey1 - y0) * dx)  # ay at its two y-edges
+    return max(b0, b1) >= min(a0, a1) and max(a0, a1) >= min(b0, b1)
 
 
 def segment_hits(p0: torch.Tensor, p1: torch.Tensor, edges_x: torch.Tensor,

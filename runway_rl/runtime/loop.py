@@ -95,8 +95,11 @@ class GuidanceLoop:
         self.obs = ObservationBuilder(env_cfg)
         self.tiles = TileMap(self.obs.env)
         q, d = env_cfg.n_agents, env_cfg.delay_steps
-        self.history = torch.zeros(q, d, 2)  # own last D commands, oldest first, m/s²
-        self.last_cmd = torch.zeros(q, 2)
+        # own last D commands, oldest first, m/s²: Q rows of 2·D floats, and as [Q, D, 2]
+        self._hist = [[0.0] * (2 * d) for _ in range(q)]
+        self.history = torch.zeros(q, d, 2)
+        self.last_cmd = [[0.0, 0.0] for _ in range(q)]  # [Q][2] m/s²
+        self._a32 = float(torch.tensor(env_cfg.accel_max, dtype=torch.float32))  # the bound
         self.prev_pos = torch.zeros(q, 2)
         self.prev_alive = [False] * q
         self.failure_step = [-1] * q  # step at which each quad was declared failed
@@ -125,7 +128,8 @@ class GuidanceLoop:
         with torch.inference_mode():
             self.tiles.warm(self.prev_pos)
             if self._last_state is not None:
-                self.obs.observation(*self._last_state, self.history, self.tiles.tiles)
+                self.obs.observation(*self._last_state, self.history, self.tiles.tiles,
+                                     self.tiles.signed)
             if self._pure and self._last_input is not None:
                 if self._act is not None:
                     self._act(self._last_input)
@@ -198,26 +202,27 @@ class GuidanceLoop:
             self.step = slot
             for qd in fleet.quads:
                 if qd.rejoined:  # a fresh start for its command history
-                    self.history[qd.index] = 0.0
+                    self._hist[qd.index] = [0.0] * len(self._hist[qd.index])
+                    self.history = self._history_tensor()
                     self.failure_step[qd.index] = -1
             for i, (was, ok) in enumerate(zip(self.prev_alive, alive_l, strict=True)):
                 if not ok and (was or self.step == 0):
                     self.failure_step[i] = self.step
             kin = torch.tensor([qd.pos + qd.vel for qd in fleet.quads], dtype=torch.float32)
             pos, vel = kin[:, :2], kin[:, 2:]
-            alive = torch.tensor(alive_l)
             new_tiles = []
             if self.step > 0:
                 working = [a and b for a, b in zip(alive_l, self.prev_alive, strict=True)]
                 new_tiles = self.tiles.mark(self.prev_pos, pos, working)
             if self._act is not None:  # a trained policy: the observation alone
-                inp, pos_o, vel_o = self.obs.observation(pos, vel, alive, self.history,
-                                                         self.tiles.tiles)
+                inp, pos_o, vel_o = self.obs.observation(pos, vel, alive_l, self.history,
+                                                         self.tiles.tiles, self.tiles.signed)
             else:  # the guidance's TensorDict, as the env writes it
-                inp = self.obs.build(pos, vel, alive, self.history, self.tiles.tiles,
+                inp = self.obs.build(pos, vel, torch.tensor(alive_l), self.history,
+                                     self.tiles.tiles,
                                      self.step, self.failure_step, self.tiles.done)
                 pos_o, vel_o = inp.get(("agents", "position")), inp.get(("agents", "velocity"))
-            self._last_state = (pos, vel, alive)
+            self._last_state = (pos, vel, alive_l)
             t_obs = time.perf_counter()
             if self.tiles.done:
                 self.solve_time = self.step * self.dt
@@ -235,12 +240,12 @@ class GuidanceLoop:
                 else:
                     with self._deterministic:
                         out = self.guidance(inp).get(ACTION)
-                cmd = self._clip(out.reshape(q, 2))
+                cmd = self._clip(out)
                 t_pol = time.perf_counter()
-                sent = self._send(cmd.tolist(), alive_l, now)
+                sent = self._send(cmd, alive_l, now)
                 self._push_history(cmd)
-            self.prev_pos = pos if all(alive_l) else torch.where(alive.view(-1, 1), pos,
-                                                                 self.obs.park)
+            self.prev_pos = pos if all(alive_l) else torch.where(
+                torch.tensor(alive_l).view(-1, 1), pos, self.obs.park)
         self.prev_alive = alive_l
         t_end = time.perf_counter()
         latency, cpu = t_end - t0, time.thread_time() - c0
@@ -261,21 +266,30 @@ class GuidanceLoop:
         log.info("mission starts at %.2f s%s", now,
                  f" without quads {missing} (never heard)" if missing else "")
 
-    def _clip(self, cmd: torch.Tensor) -> torch.Tensor:
-        """Commands [Q, 2] within ±accel_max; NaN / inf become 0 (counted, logged)."""
-        a = self.cfg.accel_max
-        if not math.isfinite(float(cmd.sum())):  # one reduction; the full test if needed
-            bad = ~torch.isfinite(cmd)
-            self.bad_commands += int(bad.any(-1).sum())
-            log.error("guidance returned non-finite commands %s: sending 0 instead",
-                      cmd.tolist())
-            cmd = torch.where(bad, 0.0, cmd)
-        return cmd.to(torch.float32).clamp(-a, a)
+    def _clip(self, out: torch.Tensor) -> list[list[float]]:
+        """The guidance's commands [..., Q, 2] as [Q][2] float32 values within ±accel_max
+        (as float32 ``clamp`` gives them); NaN / inf become 0 (counted per quad, logged).
+        In Python floats: a handful of numbers, where each tensor operation costs more."""
+        if out.dtype != torch.float32:
+            out = out.to(torch.float32)
+        cmd = out.reshape(-1, 2).tolist()
+        a = self._a32
+        if not all(math.isfinite(x) and math.isfinite(y) for x, y in cmd):
+            self.bad_commands += sum(not (math.isfinite(x) and math.isfinite(y)) for x, y in cmd)
+            log.error("guidance returned non-finite commands %s: sending 0 instead", cmd)
+            cmd = [[v if math.isfinite(v) else 0.0 for v in c] for c in cmd]
+        return [[min(a, max(-a, x)), min(a, max(-a, y))] for x, y in cmd]
 
-    def _push_history(self, cmd: torch.Tensor) -> None:
-        if self.history.shape[1] > 0:
-            self.history = torch.cat([self.history[:, 1:], cmd.unsqueeze(1)], dim=1)
-        self.last_cmd = cmd.clone()
+    def _push_history(self, cmd: list) -> None:
+        """Shift cmd [Q][2] m/s² into the own last D commands (oldest first)."""
+        if self.cfg.delay_steps > 0:
+            self._hist = [h[2:] + c for h, c in zip(self._hist, cmd, strict=True)]
+            self.history = self._history_tensor()
+        self.last_cmd = cmd
+
+    def _history_tensor(self) -> torch.Tensor:
+        q, d = self.cfg.n_agents, self.cfg.delay_steps
+        return torch.tensor(self._hist, dtype=torch.float32).view(q, d, 2)
 
     def _address(self, i: int):
         return self.addresses[i] if self.addresses is not None else self.fleet.quads[i].addr
@@ -310,7 +324,7 @@ class GuidanceLoop:
             "pos": pos[0].tolist(), "vel": vel[0].tolist(),
             "alive": [bool(a) for a in fleet.alive],
             "status": [qd.status + ("/back" if qd.back else "") for qd in fleet.quads],
-            "cmd": None if cmd is None else cmd.tolist(),
+            "cmd": cmd,
             "sent": sent if sent is not None else [None] * len(fleet.quads),
             "new_tiles": [[i // s_w, i % s_w] for i in new_tiles],
             "tiles_left": self.tiles.n_left, "events": fleet.pop_events(),

@@ -29,19 +29,23 @@ class ObservationBuilder:
         self.p_scale, self.park = env.p_scale, env.park
         self._bq, self._b1 = torch.Size([1, self.q]), torch.Size([1])
 
-    def observation(self, pos: torch.Tensor, vel: torch.Tensor, alive: torch.Tensor,
-                    history: torch.Tensor | None, tiles: torch.Tensor):
+    def observation(self, pos: torch.Tensor, vel: torch.Tensor, alive,
+                    history: torch.Tensor | None, tiles: torch.Tensor,
+                    signed: torch.Tensor | None = None):
         """The observation alone (what a trained policy reads): (("agents",
         "observation") [1, Q, O], position [1, Q, 2] m, velocity [1, Q, 2] m/s), failed quads
-        parked. Arguments as ``build``'s."""
+        parked. Arguments as ``build``'s; alive may also be Q Python bools, and ``signed``
+        the tiles as the observation holds them (tiles·2 − 1: −1 to inspect, +1 done), if
+        the caller keeps them."""
         c, q = self.cfg, self.q
         pos, vel = pos.view(1, q, 2), vel.view(1, q, 2)
-        if not bool(alive.all()):
-            a = alive.view(1, q, 1)
+        if not (all(alive) if isinstance(alive, list) else bool(alive.all())):
+            a = torch.tensor(alive) if isinstance(alive, list) else alive
+            a = a.view(1, q, 1)
             pos, vel = torch.where(a, pos, self.park), torch.where(a, vel, 0.0)
         hist = history.unsqueeze(0) if c.action_history and history is not None else None
-        obs = build_observation(pos, vel, hist, tiles * 2 - 1, self.p_scale, c.vel_max,
-                                c.accel_max, c.others_history)
+        obs = build_observation(pos, vel, hist, tiles * 2 - 1 if signed is None else signed,
+                                self.p_scale, c.vel_max, c.accel_max, c.others_history)
         return obs, pos, vel
 
     def build(self, pos: torch.Tensor, vel: torch.Tensor, alive: torch.Tensor,
