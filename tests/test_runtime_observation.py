@@ -130,8 +130,9 @@ def test_the_map_marks_as_the_env_on_lines_through_corners_and_falls_back_when_u
 
 
 def test_a_trained_policy_runs_as_a_tensor_function_of_the_observation():
-    """The loop's fast path: the actor's MLP and bounds called on the observation give the
-    actor module's actions (same float32 ops); a classical guidance keeps the TensorDict."""
+    """The loop's fast path: the actor's linear layers (as ``F.linear``), activations and
+    bounds called on the observation give the actor module's actions to the bit (the same
+    float32 ops); a classical guidance keeps the TensorDict."""
     from runtime_support import POLICY
 
     from runway_rl.guidance import make_guidance
@@ -149,6 +150,6 @@ def test_a_trained_policy_runs_as_a_tensor_function_of_the_observation():
     with torch.inference_mode():
         fast, slow = fn(obs), actor(td).get(("agents", "action"))
     assert fast.shape == (1, cfg.n_agents, 2)
-    assert (fast - slow).abs().max() <= 1e-6 * cfg.accel_max
+    assert torch.equal(fast, slow)  # the same float32 ops
     assert bool((slow.abs() > 0.05 * cfg.accel_max).any())  # not a trivial zero output
     assert observation_policy(make_guidance("planner", cfg)) is None

@@ -11,20 +11,30 @@ guidances read the whole TensorDict and keep that path.
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
+from torch import nn
 
 from runway_rl.d4pg.networks import policy_parts, squash
 
 
 class TorchPolicyFunction:
     """An actor of ``make_actor`` as a = low + (high − low)·(tanh(MLP(obs)) + 1) / 2 (the
-    actor's own MLP and bounds, so the same numbers as the TensorDict path)."""
+    actor's own MLP and bounds, so the same numbers as the TensorDict path). The MLP's
+    linear layers are called as ``F.linear`` on their own weights (what ``nn.Linear`` calls,
+    without the module call: ~25 µs of ~0.2 ms for the 512-512-512 actor at B = 1), its
+    other layers as they are."""
 
     def __init__(self, actor):
         self.mlp, self.low, self.high = policy_parts(actor)
         self.mlp.eval()
+        self._layers = [(None, m.weight, m.bias) if type(m) is nn.Linear else (m, None, None)
+                        for m in self.mlp]
 
     def __call__(self, obs: torch.Tensor) -> torch.Tensor:
-        return squash(self.mlp(obs), self.low, self.high)
+        x = obs
+        for module, w, b in self._layers:
+            x = F.linear(x, w, b) if module is None else module(x)
+        return squash(x, self.low, self.high)
 
 
 def observation_policy(guidance):
