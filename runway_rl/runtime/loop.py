@@ -272,7 +272,7 @@ class GuidanceLoop:
         In Python floats: a handful of numbers, where each tensor operation costs more."""
         if out.dtype != torch.float32:
             out = out.to(torch.float32)
-        cmd = out.reshape(-1, 2).tolist()
+        cmd = out.reshape(self.cfg.n_agents, 2).tolist()  # a wrong shape is an error
         a = self._a32
         if not all(math.isfinite(x) and math.isfinite(y) for x, y in cmd):
             self.bad_commands += sum(not (math.isfinite(x) and math.isfinite(y)) for x, y in cmd)
