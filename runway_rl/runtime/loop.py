@@ -194,7 +194,6 @@ class GuidanceLoop:
         t_rx = time.perf_counter()
         slot = round((sched - self.t_start) / self.dt)
         alive_l = fleet.alive
-        q = len(alive_l)
         cmd = sent = None
         with torch.inference_mode():
             for _ in range(max(0, slot - self.step - 1)):  # skipped slots: last command kept
