@@ -49,7 +49,6 @@ class TileMap:
         self._ex, self._ey = self.edges_x.tolist(), self.edges_y.tolist()  # m, exact values
         self._dtype = self.edges_x.dtype
         self.skipped = 0  # marks that found no tile to inspect in any bounding box
-        self.tested = False  # whether the last ``touched`` tested a tile
         self.fallbacks = 0  # marks left to the env's test (a non-finite or huge position)
 
     def mark(self, p0: torch.Tensor, p1: torch.Tensor, working) -> list[int]:
@@ -58,12 +57,12 @@ class TileMap:
         inspected tiles, ascending."""
         if self.n_done >= self.n_cells:
             return []
-        new = self.touched(p0, p1, working)
+        new, tested = self.touched(p0, p1, working)
         if new is None:  # unsure: the env's test on the whole grid
             self.fallbacks += 1
             return self._mark_with_env(p0, p1, working)
         if not new:
-            self.skipped += not self.tested
+            self.skipped += not tested
             return []
         done, row, signed = self._done, self.tiles[0], self.signed[0]
         for i in new:
@@ -72,22 +71,21 @@ class TileMap:
         self.n_done += len(new)
         return new
 
-    def touched(self, p0: torch.Tensor, p1: torch.Tensor, working) -> list[int] | None:
-        """Flat indices, ascending, of the tiles still to inspect that a working quad's
-        segment p0 -> p1 [Q, 2] m touches (nothing is marked); None if unsure (a
-        non-finite or huge position). ``tested`` says afterwards whether some tile met a
-        segment's bounding box."""
+    def touched(self, p0: torch.Tensor, p1: torch.Tensor, working):
+        """(Flat indices, ascending, of the tiles still to inspect that a working quad's
+        segment p0 -> p1 [Q, 2] m touches, or None if unsure: a non-finite or huge
+        position; whether some such tile met a segment's bounding box). Marks nothing."""
         (x0, sx, nx), (y0, sy, ny) = self._axes
         s_w, done, ex, ey = ny, self._done, self._ex, self._ey
         dtype = self._dtype if p0.dtype == self._dtype else torch.promote_types(p0.dtype,
                                                                                 self._dtype)
         found: set[int] = set()
-        self.tested = tested = False
+        tested = False
         for (ax, ay), (bx, by), ok in zip(p0.tolist(), p1.tolist(), working, strict=True):
             if not ok:
                 continue
             if not max(abs(ax), abs(ay), abs(bx), abs(by)) <= _HUGE:  # NaN too
-                return None
+                return None, tested
             cols = _cells(min(ax, bx), max(ax, bx), x0, sx, nx)
             rows = _cells(min(ay, by), max(ay, by), y0, sy, ny)
             for j in cols:
@@ -99,8 +97,7 @@ class TileMap:
                     if segment_touches_tile(ax, ay, bx, by, ex[j], ex[j + 1], ey[k], ey[k + 1],
                                             dtype):
                         found.add(i)
-        self.tested = tested
-        return sorted(found)
+        return sorted(found), tested
 
     def _mark_with_env(self, p0: torch.Tensor, p1: torch.Tensor, working) -> list[int]:
         """``mark`` by the env's ``inspect_tiles`` on every tile (a quad not working is shrunk
