@@ -16,3 +16,7 @@ demos:
   # (loss 0.027 against 0.058 on round 0's flights); its clone finishes 56.6 % of the flights
   # against 14.5 % (RESULTS, "Grid size", session 12; one seed)
   dagger_fit_steps: 6000
+  # 18 rounds instead of 12: the actor-alone rounds were still climbing at round 11; with 18
+  # the policy finishes 74.2 % of the 256 worlds (74.7 s) against 56.6 % (94.8 s), 44.1 %
+  # against 30.5 % with random failures (RESULTS, "Grid size", session 13; one seed)
+  dagger_rounds: 18

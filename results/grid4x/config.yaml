@@ -99,7 +99,7 @@ trainer:
   updates_per_frame: 0.03125
   checkpoint_every: 5000
   learner_threads: 1
-  progress: false
+  progress: true
   max_frames: -1
 demos:
   guidance: planner
@@ -122,7 +122,7 @@ demos:
   bc_anneal_updates: 0
   q_filter: false
   pretrain_updates: 0
-  dagger_rounds: 12
+  dagger_rounds: 18
   dagger_worlds: 256
   dagger_fit_steps: 6000
   dagger_batch: 512
