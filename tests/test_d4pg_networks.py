@@ -76,3 +76,46 @@ def test_critic_value_depends_on_the_action_on_any_batch():
 def test_bad_arguments(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+def test_relu_equals_torch_relu_and_saves_no_bool_mask_when_compiled():
+    """The networks' ReLU is nn.ReLU in eager mode, and (x + |x|) / 2 when compiled: the
+    same values, and a backward that keeps floats, not the bool mask whose Inductor CPU
+    kernel is slow. With nn.ReLU the compiled frozen pass saves a bool tensor."""
+    from torch import nn
+
+    from runway_rl.d4pg.networks import ReLU
+
+    torch.manual_seed(0)
+    x = torch.randn(64, 24) * 3
+    x[0, :4] = torch.tensor([0.0, -0.0, 1e30, -1e30])
+    assert torch.equal(ReLU()(x), torch.relu(x))
+    w1, w2 = torch.randn(32, 24) * 0.2, torch.randn(1, 32) * 0.2  # frozen weights
+
+    def saved_dtypes(act):
+        def f(inp):
+            return (act(inp @ w1.t()) @ w2.t()).sum()
+        torch._dynamo.reset()
+        fn = torch.compile(f)
+        dtypes = []
+
+        def pack(t):
+            dtypes.append(t.dtype)
+            return t
+
+        inp = x.clone().requires_grad_()
+        with torch.autograd.graph.saved_tensors_hooks(pack, lambda t: t):
+            y = fn(inp)
+        y.backward()
+        return y, inp.grad, dtypes
+
+    y, grad, dtypes = saved_dtypes(ReLU())
+    y_ref, grad_ref, dtypes_ref = saved_dtypes(nn.ReLU())
+    assert torch.bool in dtypes_ref  # the case the module is for (a test that can fail)
+    assert torch.bool not in dtypes and dtypes
+    inp = x.clone().requires_grad_()
+    eager = (torch.relu(inp @ w1.t()) @ w2.t()).sum()
+    eager.backward()
+    for out, g in ((y, grad), (y_ref, grad_ref)):
+        assert torch.allclose(out, eager, rtol=1e-5, atol=1e-4)
+        assert torch.allclose(g, inp.grad, rtol=1e-5, atol=1e-5)

@@ -44,8 +44,23 @@ class TensorOutModule(TensorDictModule):
         return super()._write_to_tensordict(tensordict, tensors, tensordict_out, out_keys)
 
 
+class ReLU(nn.ReLU):
+    """``nn.ReLU`` (eager: the same call), written as (x + |x|) / 2 when ``torch.compile``
+    traces it. The two are equal for every finite x; compiled, its backward keeps a float
+    (sign(x)) where ReLU's keeps a bool mask x <= 0. Inductor's CPU kernel that writes a bool
+    mask is ~30x slower than one that writes floats (1.4 ms against 45 µs for [256, 300],
+    AVX2; ``benchmarks/RESULTS.md``, learner, session 14), and the critic's frozen pass of the
+    actor loss saves exactly such a mask. The subgradient at x = 0 is 1/2 when compiled
+    (ReLU's: 0)."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if torch.compiler.is_compiling():
+            return (x + x.abs()) * 0.5
+        return super().forward(x)
+
+
 ACTIVATIONS: dict[str, type[nn.Module]] = {
-    "relu": nn.ReLU, "elu": nn.ELU, "tanh": nn.Tanh, "leaky_relu": nn.LeakyReLU,
+    "relu": ReLU, "elu": nn.ELU, "tanh": nn.Tanh, "leaky_relu": nn.LeakyReLU,
     "gelu": nn.GELU, "silu": nn.SiLU,
 }
 
