@@ -110,3 +110,25 @@ def test_the_compiled_loss_is_one_graph():
     explained = torch._dynamo.explain(learner.loss.losses)(**learner.loss.tensors(sample(0)))
     assert explained.graph_break_count == 0, explained.break_reasons
     assert explained.graph_count == 1
+
+
+def test_an_annealed_bc_weight_does_not_recompile_the_loss():
+    """The BC weight changes at every update (a Python float argument of the compiled loss):
+    it must become a graph input, not a constant that recompiles each update."""
+    import torch._dynamo.utils as dynamo_utils
+
+    torch._dynamo.reset()
+    dynamo_utils.counters.clear()
+    torch.manual_seed(0)
+    actor = make_actor(OBS, Bounded(-2.0, 2.0, (2,)), hidden=(24, 16))
+    critic = make_critic(OBS, 2, n_atoms=11, hidden=(24, 16))
+    learner = D4PGLearner(actor, critic, v_min=-1.0, v_max=4.0, n_atoms=11, compile=True,
+                          bc_weight=1.0, bc_weight_final=0.1, bc_anneal_updates=10)
+    weights = []
+    for i in range(4):
+        s = sample(i)
+        s.set("demo", torch.arange(N) % 2 == 0)
+        weights.append(learner.bc_weight)
+        learner.update(s)
+    assert len(set(weights)) == 4
+    assert dynamo_utils.counters["stats"]["unique_graphs"] <= 2
