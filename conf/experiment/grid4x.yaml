@@ -18,5 +18,6 @@ demos:
   dagger_fit_steps: 6000
   # 18 rounds instead of 12: the actor-alone rounds were still climbing at round 11; with 18
   # the policy finishes 74.2 % of the 256 worlds (74.7 s) against 56.6 % (94.8 s), 44.1 %
-  # against 30.5 % with random failures (RESULTS, "Grid size", session 13; one seed)
+  # against 30.5 % with random failures (RESULTS, "Grid size", session 13; seed 1 of the
+  # 18-round command, session 14: 72.3 % / 76.6 s, 40.6 %)
   dagger_rounds: 18
