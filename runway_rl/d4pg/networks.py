@@ -47,12 +47,11 @@ class TensorOutModule(TensorDictModule):
 class ReLU(nn.ReLU):
     """``nn.ReLU`` (eager: the same call), written as (x + |x|) / 2 when ``torch.compile``
     traces it. The two are equal wherever x + |x| does not overflow (|x| < 1.7e38 in
-    float32); compiled, its backward keeps a float
-    (sign(x)) where ReLU's keeps a bool mask x <= 0. Inductor's CPU kernel that writes a bool
-    mask is ~30x slower than one that writes floats (1.4 ms against 45 µs for [256, 300],
-    AVX2; ``benchmarks/RESULTS.md``, learner, session 14), and the critic's frozen pass of the
-    actor loss saves exactly such a mask. The subgradient at x = 0 is 1/2 when compiled
-    (ReLU's: 0)."""
+    float32). Compiled, its backward keeps a float (sign(x)) where ReLU's keeps a bool mask
+    x <= 0: Inductor's CPU kernel that writes a bool mask is ~30x slower than one that
+    writes floats (1.4 ms against 45 µs for [256, 300], AVX2; ``benchmarks/RESULTS.md``,
+    learner, session 14), and the critic's frozen pass of the actor loss saves exactly such
+    a mask. The subgradient at x = 0 is 1/2 when compiled (ReLU's: 0)."""
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if torch.compiler.is_compiling():

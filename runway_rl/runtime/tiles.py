@@ -71,7 +71,8 @@ class TileMap:
         self.n_done += len(new)
         return new
 
-    def touched(self, p0: torch.Tensor, p1: torch.Tensor, working):
+    def touched(self, p0: torch.Tensor, p1: torch.Tensor,
+                working) -> tuple[list[int] | None, bool]:
         """(Flat indices, ascending, of the tiles still to inspect that a working quad's
         segment p0 -> p1 [Q, 2] m touches, or None if unsure: a non-finite or huge
         position; whether some such tile met a segment's bounding box). Marks nothing."""
