@@ -131,4 +131,5 @@ def test_an_annealed_bc_weight_does_not_recompile_the_loss():
         weights.append(learner.bc_weight)
         learner.update(s)
     assert len(set(weights)) == 4
-    assert dynamo_utils.counters["stats"]["unique_graphs"] <= 2
+    # >= 1: the counter is torch-internal; a renamed key must fail here, not read 0
+    assert 1 <= dynamo_utils.counters["stats"]["unique_graphs"] <= 2
