@@ -15,8 +15,11 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
+# the suite on two processes (pytest-xdist): most tests are one core's work, and the
+# tests that train in subprocesses wait on imports; PYTEST_WORKERS=0 runs it in this one
+PYTEST_WORKERS ?= 2
 test: $(STAMP)
-	$(BIN)/python -m pytest tests
+	$(BIN)/python -m pytest tests -n $(PYTEST_WORKERS)
 
 train: $(STAMP)
 	$(BIN)/python -m runway_rl.train

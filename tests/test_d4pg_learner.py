@@ -112,11 +112,16 @@ def test_the_compiled_loss_is_one_graph():
     assert explained.graph_count == 1
 
 
-def test_an_annealed_bc_weight_does_not_recompile_the_loss():
+def test_an_annealed_bc_weight_does_not_recompile_the_loss(monkeypatch):
     """The BC weight changes at every update (a Python float argument of the compiled loss):
-    it must become a graph input, not a constant that recompiles each update."""
+    it must become a graph input, not a constant that recompiles each update. Graphs and
+    recompiles are dynamo's (the backend only runs them): ``aot_eager`` saves Inductor's
+    C++ build, ~50 s of a CI run."""
+    import functools
+
     import torch._dynamo.utils as dynamo_utils
 
+    monkeypatch.setattr(torch, "compile", functools.partial(torch.compile, backend="aot_eager"))
     torch._dynamo.reset()
     dynamo_utils.counters.clear()
     torch.manual_seed(0)
