@@ -132,6 +132,22 @@ def periodic_evaluation(run: Run, best: BestPolicy, logger: RunLogger) -> dict:
     return stats
 
 
+def dagger_round_evaluation(run: Run, round_: int) -> dict:
+    """After DAgger round ``round_``'s fit: the actor on the ``eval.curve_seed`` worlds, a
+    curve row marked ``dagger_round`` (so that the curve and the time to target see DAgger
+    learn, not a step at its end). Not offered to the best-policy selection: DAgger keeps
+    its own best actor, which the row after pre-training evaluates."""
+    cfg, c = run.cfg, run.counters
+    run.state.tick()
+    stats = run_evaluation(run.actor, run.env_cfg, cfg, cfg.eval.n_worlds,
+                           seed=cfg.eval.curve_seed)
+    row = {k: c[k] for k in ("updates", "frames", "episodes", "wall_s")}
+    row["dagger_round"] = round_
+    row.update({k: v for k, v in stats.items() if isinstance(v, (int, float))})
+    run.state.curve.append(row)
+    return stats
+
+
 def demo_share(cfg: DictConfig, updates: int) -> float:
     """Share of each batch drawn from the demonstrations at ``updates`` (linear anneal)."""
     d = cfg.demos
@@ -271,7 +287,9 @@ def pretrain(run: Run, stop: GracefulStop, bar) -> bool:
             worlds=d.dagger_worlds, fit_steps=d.dagger_fit_steps, batch_size=d.dagger_batch,
             lr=d.dagger_lr, bf16=d.dagger_bf16, fit_threads=dagger_threads(run.cfg),
             should_stop=lambda: bool(stop.requested), seed=d.seed + run.cfg.seed + 1,
-            state_dir=dagger_dir(run.run_dir), **kwargs)
+            state_dir=dagger_dir(run.run_dir), after_fit=lambda r: _show(
+                bar, dagger_round_evaluation(run, r), f"DAgger round {r + 1}/{d.dagger_rounds}"),
+            **kwargs)
         run.learner.target_updater.hard_update()  # the target actor starts from the result
     n = d.pretrain_updates if run.demos is not None else 0
     while c["updates"] < n and not stop.requested:
@@ -316,6 +334,12 @@ def finish(run: Run, best: BestPolicy, logger: RunLogger) -> dict:
 def _noise_episodes(episodes: int, n_worlds: int, mode: str) -> float:
     """Episode index of the noise decay: per world (paper: per actor) or in total."""
     return episodes / max(1, n_worlds) if mode == "per_world" else float(episodes)
+
+
+def _show(bar, stats: dict, stage: str) -> None:
+    """The progress bar's postfix during pre-training: where it is, the last evaluation."""
+    bar.set_postfix(stage=stage, succ=_fmt(stats.get("success_rate")),
+                    solve_s=_fmt(stats.get("solve_time_mean")))
 
 
 def _fmt(x) -> str:

@@ -2,6 +2,7 @@
 configured share of them, the Q-filter keeps exactly the demonstrations the critic
 prefers, and the behaviour-cloning gradient reaches the actor only."""
 
+import itertools
 import warnings
 
 import pytest
@@ -13,6 +14,7 @@ from runway_rl.d4pg import D4PGLearner, D4PGLoss, TransitionBuilder, make_actor,
 from runway_rl.demos import demonstration_transitions, make_demo_buffer
 from runway_rl.envs import RunwayInspectionEnv, preset
 from runway_rl.guidance import make_guidance
+from runway_rl.training.artifacts import read_curve
 
 
 def _two_quads_failing():
@@ -196,11 +198,22 @@ def test_dagger_teaches_the_actor_the_two_by_two_task():
     torch.manual_seed(0)
     actor = make_actor(env.obs_dim, env.agent_action_spec, hidden=(64, 64))
     before = evaluate(cfg, actor, n_worlds=64, seed=5)["success_rate"]
+    fits = []  # after_fit: (round, the actor's weights then)
+
+    def after_fit(r):
+        fits.append((r, [p.detach().clone() for p in actor.parameters()]))
+
     hist = dagger_pretrain(actor, cfg, "greedy", rounds=4, worlds=64, fit_steps=300,
-                           batch_size=256, seed=0)
+                           batch_size=256, seed=0, after_fit=after_fit)
     after = evaluate(cfg, actor, n_worlds=64, seed=5)["success_rate"]
     assert before < 0.1 and after >= 0.8, (before, after, hist)
     assert [h["beta"] for h in hist] == pytest.approx([1.0, 0.4, 0.3, 0.2, 0.0])  # + scoring
+    # one call per fit, each with that fit's weights; the actor kept is one of them
+    assert [r for r, _ in fits] == [0, 1, 2, 3]
+    assert all(any(not torch.equal(a, b) for a, b in zip(w0, w1))
+               for (_, w0), (_, w1) in itertools.pairwise(fits))
+    final = [p.detach() for p in actor.parameters()]
+    assert any(all(torch.equal(a, b) for a, b in zip(w, final)) for _, w in fits)
 
 
 def _stop_at_call(k):
@@ -353,6 +366,9 @@ def test_a_run_stopped_in_dagger_resumes_it_and_then_drops_its_rounds(tmp_path, 
     assert "DAgger resumes after round 0 of 3" in caplog.text
     assert [h["round"] for h in result["pretraining"]] == [0, 1, 2, 3]
     assert seen == [state] and not state.exists() and (run / "eval.json").exists()
+    # the curve keeps the round evaluated before the stop and goes on after it
+    rounds = [r["dagger_round"] for r in read_curve(run / "learning_curve.csv")]
+    assert rounds[:5] == [None, 0, 1, 2, None], rounds
 
 
 def test_dagger_round_pairs_sample_as_one_concatenated_dataset():

@@ -26,7 +26,7 @@ def test_export_holds_the_small_artefacts(results):
     assert sum(f.stat().st_size for f in d.iterdir()) < 5 * 2**20
     with open(d / "learning_curve.csv") as fh:
         rows = list(csv.DictReader(fh))
-    assert [int(float(r["updates"])) for r in rows] == [0, 0, 10, 20]  # + after pre-training
+    assert [int(float(r["updates"])) for r in rows] == [0, 0, 0, 10, 20]  # + DAgger, after it
 
 
 def test_export_over_an_earlier_one_leaves_none_of_its_files(tiny_run, tmp_path):
@@ -185,3 +185,19 @@ def test_an_unchanged_figure_rebuilds_to_the_same_bytes(tmp_path):
     time.sleep(1.1)  # a PDF creation date would now differ by a second
     second = [p.read_bytes() for p in draw(tmp_path / "b" / "fig")]
     assert first == second and all(len(b) > 1000 for b in first)
+
+
+def test_curves_against_episodes_skip_dagger_rounds(tmp_path):
+    """DAgger's per-round rows (all at 0 episodes) survive the CSV round trip and are left
+    out of curves drawn against episodes; the rows around them stay in order."""
+    from runway_rl.training.artifacts import read_curve, without_dagger_rounds, write_curve
+
+    rows = [{"updates": 0, "episodes": 0, "wall_s": 0.0, "success_rate": 0.0},
+            *({"updates": 0, "episodes": 0, "wall_s": 10.0 * (r + 1), "dagger_round": r,
+               "success_rate": 0.5} for r in range(3)),
+            {"updates": 0, "episodes": 0, "wall_s": 40.0, "success_rate": 0.9},
+            {"updates": 10, "episodes": 5, "wall_s": 50.0, "success_rate": 0.95}]
+    write_curve(tmp_path / "c.csv", rows)
+    back = read_curve(tmp_path / "c.csv")
+    assert [r["dagger_round"] for r in back] == [None, 0.0, 1.0, 2.0, None, None]
+    assert [r["wall_s"] for r in without_dagger_rounds(back)] == [0.0, 40.0, 50.0]

@@ -40,8 +40,12 @@ def test_cli_run_writes_its_artefacts(tiny_run):
                                   "dynamics_failure_random", "dynamics_failure_any60s",
                                   "dynamics_failure_20s", "dynamics_failure_10s"}
     assert all(r["n_worlds"] == 4 for r in ev["results"].values())
-    # before and after the pre-training (one DAgger round), then every 10 updates
-    assert [row["updates"] for row in _curve(tiny_run)] == [0, 0, 10, 20]
+    # before the pre-training, after its one DAgger round's fit, after it (DAgger's kept
+    # actor), then every 10 updates; the clock runs through DAgger
+    curve = _curve(tiny_run)
+    assert [row["updates"] for row in curve] == [0, 0, 0, 10, 20]
+    assert [row.get("dagger_round") for row in curve] == [None, 0.0, None, None, None]
+    assert curve[0]["wall_s"] == 0 < curve[1]["wall_s"] <= curve[2]["wall_s"]
     assert [r["round"] for r in ev["pretraining"]] == [0, 1]  # the round + its scoring flight
     assert load_checkpoint(tiny_run)["counters"]["updates"] == 20
 
@@ -58,7 +62,7 @@ def test_resume_continues_and_records_the_change(tiny_run, tmp_path):
     assert c2["frames"] > c1["frames"] and c2["transitions"] > c1["transitions"]
     assert c2["replay_size"] == min(5000, c1["replay_size"] + (c2["transitions"]
                                                                - c1["transitions"]))
-    assert [row["updates"] for row in _curve(run)] == [0, 0, 10, 20, 30]
+    assert [row["updates"] for row in _curve(run)] == [0, 0, 0, 10, 20, 30]
     # the run dir's config says what it trained with; the change is logged
     saved = OmegaConf.load(run / "config.yaml")
     assert saved.trainer.max_updates == 30 and saved.resume is None and saved.export is None
@@ -96,10 +100,10 @@ def test_same_seed_same_evaluations(tiny_run, final_run):
     """The CLI run and an in-process run of its config (wandb off, another eval.select)
     make the same periodic evaluations."""
     a, b = _curve(tiny_run), _curve(final_run[1])
-    assert [r["updates"] for r in a] == [r["updates"] for r in b] == [0, 0, 10, 20]
+    assert [r["updates"] for r in a] == [r["updates"] for r in b] == [0, 0, 0, 10, 20]
     for ra, rb in zip(a, b):
         for key in ("success_rate", "mean_return", "tiles_left_mean", "target_mean_return"):
-            assert ra[key] == rb[key], (ra["updates"], key)
+            assert ra.get(key) == rb.get(key), (ra["updates"], key)
 
 
 def test_bad_value_stops_before_a_run_directory_is_written(tmp_path):

@@ -168,13 +168,17 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
                     worlds: int, fit_steps: int, batch_size: int = 512, lr: float = 1e-3,
                     seed: int = 0, bf16: str = "auto", fit_threads: int | None = None,
                     should_stop=None, state_dir: str | Path | None = None,
-                    **guidance_kwargs) -> list[dict]:
+                    after_fit=None, **guidance_kwargs) -> list[dict]:
     """Run ``rounds`` DAgger rounds on ``actor`` (trained in place); returns one dict
     per round (round, beta, data, loss, success of the round's flights, seconds).
 
     should_stop: a callable checked before each round, each flight step and each fit step
     (e.g. Ctrl-C seen): when it returns true the rounds end there (a round stopped in its
     flights or its fit is dropped) and the best actor so far is kept.
+
+    after_fit: a callable given each completed round's index after its fit and its save,
+    while ``actor`` holds that fit's weights (the run's curve evaluates it there); it must not
+    change the actor.
 
     state_dir: where each completed round is saved (``dagger_state.DaggerState``); a call
     that finds a saved state with the same settings continues after its last round, to
@@ -289,6 +293,8 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
                               "sched": sched.state_dict(), "gen": gen.get_state(),
                               "best": best, "history": history,
                               "elapsed": time.perf_counter() - t0})
+        if after_fit is not None:
+            after_fit(r)
     if best[2] is not None:
         mlp.load_state_dict(best[2])
         log.info("DAgger: kept the actor whose flights solved %.1f %% in %.2f s (last fit: "

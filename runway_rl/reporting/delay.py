@@ -29,7 +29,7 @@ from runway_rl.reporting.grid_size import learned_stat
 from runway_rl.reporting.save import save_figure
 from runway_rl.reporting.smoothing import ema
 from runway_rl.reporting.studies import DELAY_STEPS, delay_result, delay_results, note, result_runs
-from runway_rl.training.artifacts import read_curve
+from runway_rl.training.artifacts import read_curve, without_dagger_rounds
 
 PANELS = (("success_rate", "success rate (%)", 100.0), ("solve_time_mean", "solve time (s)", 1.0))
 HISTORY = ((True, "with action history", "-"), (False, "without action history", "--"))
@@ -52,7 +52,7 @@ def delay_curves_figure(results: Path, out: Path, weight: float = 0.9,
         for hist, label, ls in HISTORY:
             for j, run in enumerate(runs[delay_result(d, hist)]):
                 f = run / "learning_curve.csv"
-                rows = read_curve(f) if f.is_file() else []
+                rows = without_dagger_rounds(read_curve(f)) if f.is_file() else []
                 if not rows:
                     continue
                 x = np.array([r.get(x_key) or 0.0 for r in rows])

@@ -19,7 +19,7 @@ import numpy as np
 
 from runway_rl.reporting.save import save_figure
 from runway_rl.reporting.smoothing import ema
-from runway_rl.training.artifacts import read_curve
+from runway_rl.training.artifacts import read_curve, without_dagger_rounds
 
 PANELS = (("mean_return", "evaluation return (per quad)"),
           ("solve_time_mean", "solve time (s)"),
@@ -39,7 +39,7 @@ def plot_learning_curves(curves: dict[str, list[Path]], out: Path, weight: float
     """curves: label → list of learning_curve.csv (one per seed). Writes PNG and PDF."""
     fig, axes = plt.subplots(1, len(PANELS), figsize=(4.2 * len(PANELS) + 2.2, 3.4))
     for label, files in curves.items():
-        rows = [read_curve(f) for f in files]
+        rows = [without_dagger_rounds(read_curve(f)) for f in files]  # x: episodes
         rows = [r for r in rows if r]
         if not rows:
             continue

@@ -104,6 +104,12 @@ def read_curve(path: Path) -> list[dict]:
                 for r in csv.DictReader(fh)]
 
 
+def without_dagger_rounds(rows: list[dict]) -> list[dict]:
+    """A curve's rows less DAgger's per-round evaluations (rows with a ``dagger_round``):
+    they all sit at 0 updates and 0 episodes, so curves drawn against those skip them."""
+    return [r for r in rows if r.get("dagger_round") is None]
+
+
 def export(run_dir: Path, dest: Path) -> None:
     """Copy a run's small artefacts to ``dest`` (e.g. results/indoor1q); an artefact the
     run lacks (e.g. ``resumes.yaml`` of a run never resumed) is removed from ``dest``, so
