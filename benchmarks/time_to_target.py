@@ -8,7 +8,9 @@
         --figure figures/time_to_target.png --out benchmarks/results/time_to_target.json
 
 A run's learning curve is its periodic evaluation (``eval.n_worlds`` worlds of
-``eval.curve_seed``, dynamics mode, failures as in training). Reported per run:
+``eval.curve_seed``, dynamics mode, failures as in training); with DAgger it includes the
+actor after each round's fit (rows marked ``dagger_round``, from session 15 on; earlier runs
+have one row after DAgger). Reported per run:
 wall-clock (s since training started: collection, updates, periodic evaluations; the
 evaluation before the first batch excluded) and updates until the success rate is
 >= 90 % in 3 consecutive evaluations (the first of the three), the best periodic success,
