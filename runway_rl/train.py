@@ -111,19 +111,34 @@ def baseline_evaluation(env_cfg, cfg: DictConfig, guidances=BASELINES, modes=Non
     return out
 
 
+def evaluate_on_curve(run: Run) -> dict:
+    """The run's actor (as it is now) on the ``eval.curve_seed`` worlds."""
+    cfg = run.cfg
+    return run_evaluation(run.actor, run.env_cfg, cfg, cfg.eval.n_worlds,
+                          seed=cfg.eval.curve_seed)
+
+
+def curve_row(run: Run) -> tuple[dict, dict]:
+    """(A learning-curve row, the statistics): the counters, the wall-clock brought up to
+    date before the evaluation, then the numbers of ``evaluate_on_curve``. The caller
+    completes the row and appends it to ``run.state.curve``."""
+    c = run.counters
+    run.state.tick()
+    row = {k: c[k] for k in ("updates", "frames", "episodes", "wall_s")}
+    stats = evaluate_on_curve(run)
+    row.update({k: v for k, v in stats.items() if isinstance(v, (int, float))})
+    return row, stats
+
+
 def periodic_evaluation(run: Run, best: BestPolicy, logger: RunLogger) -> dict:
     """Evaluate the online (and target) actor on the ``eval.curve_seed`` worlds, offer
     both to ``best``, append a curve row; returns the online actor's statistics."""
     cfg, c, u = run.cfg, run.counters, run.counters["updates"]
-    evaluate_on_curve = lambda: run_evaluation(run.actor, run.env_cfg, cfg, cfg.eval.n_worlds,
-                                               seed=cfg.eval.curve_seed)
-    stats = evaluate_on_curve()
-    row = {k: c[k] for k in ("updates", "frames", "episodes", "wall_s")}
-    row.update({k: v for k, v in stats.items() if isinstance(v, (int, float))})
+    row, stats = curve_row(run)
     best.offer(run.actor, stats, u, "online")
     if cfg.eval.target_policy:  # the Polyak-averaged actor, for comparison
         with run.learner.loss.target_actor_network_params.to_module(run.actor):
-            tgt = evaluate_on_curve()
+            tgt = evaluate_on_curve(run)
             best.offer(run.actor, tgt, u, "target")
         row.update({f"target_{k}": tgt[k] for k in ("success_rate", "solve_time_mean",
                                                      "mean_return")})
@@ -133,18 +148,12 @@ def periodic_evaluation(run: Run, best: BestPolicy, logger: RunLogger) -> dict:
 
 
 def dagger_round_evaluation(run: Run, round_: int) -> dict:
-    """After DAgger round ``round_``'s fit: the actor on the ``eval.curve_seed`` worlds, a
-    curve row marked ``dagger_round`` (so that the curve and the time to target see DAgger
-    learn, not a step at its end). Not offered to the best-policy selection: DAgger keeps
-    its own best actor, which the row after pre-training evaluates."""
-    cfg, c = run.cfg, run.counters
-    run.state.tick()
-    stats = run_evaluation(run.actor, run.env_cfg, cfg, cfg.eval.n_worlds,
-                           seed=cfg.eval.curve_seed)
-    row = {k: c[k] for k in ("updates", "frames", "episodes", "wall_s")}
-    row["dagger_round"] = round_
-    row.update({k: v for k, v in stats.items() if isinstance(v, (int, float))})
-    run.state.curve.append(row)
+    """After DAgger round ``round_``'s fit: a curve row marked ``dagger_round`` (so that the
+    curve and the time to target see DAgger learn, not a step at its end). Not offered to
+    the best-policy selection: DAgger keeps its own best actor, which the row after
+    pre-training evaluates."""
+    row, stats = curve_row(run)
+    run.state.curve.append({**row, "dagger_round": round_})
     return stats
 
 
@@ -180,7 +189,6 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False, parts: Run | Non
                         "train/sigma": run.explore.sigma, "train/replay": len(replay),
                         "train/frames": c["frames"], "train/wall_s": st.tick()}, u)
         if u % cfg.eval.every_updates == 0:
-            st.tick()
             last_eval.update(periodic_evaluation(run, best, logger))
         if u % t.checkpoint_every == 0:
             run.checkpoint()
@@ -282,14 +290,16 @@ def pretrain(run: Run, stop: GracefulStop, bar) -> bool:
         from runway_rl.demos.dagger import dagger_pretrain
 
         kwargs = demonstrator_kwargs(d)
+
+        def after_fit(r: int) -> None:  # the fit's actor on the curve, and in the bar
+            stats = dagger_round_evaluation(run, r)
+            _show(bar, stats, f"DAgger {r + 1}/{d.dagger_rounds} rounds")
         run.state.pretraining = dagger_pretrain(
             run.actor, demos_env_config(run.env_cfg, d), d.guidance, rounds=d.dagger_rounds,
             worlds=d.dagger_worlds, fit_steps=d.dagger_fit_steps, batch_size=d.dagger_batch,
             lr=d.dagger_lr, bf16=d.dagger_bf16, fit_threads=dagger_threads(run.cfg),
             should_stop=lambda: bool(stop.requested), seed=d.seed + run.cfg.seed + 1,
-            state_dir=dagger_dir(run.run_dir), after_fit=lambda r: _show(
-                bar, dagger_round_evaluation(run, r), f"DAgger round {r + 1}/{d.dagger_rounds}"),
-            **kwargs)
+            state_dir=dagger_dir(run.run_dir), after_fit=after_fit, **kwargs)
         run.learner.target_updater.hard_update()  # the target actor starts from the result
     n = d.pretrain_updates if run.demos is not None else 0
     while c["updates"] < n and not stop.requested:
