@@ -30,11 +30,7 @@ def config_error_message(err: BaseException) -> str | None:
     from hydra.errors import HydraException, MissingConfigException, OverrideParseException
     from omegaconf.errors import OmegaConfBaseException
 
-    from runway_rl.training.checkpoint import CheckpointError
-    from runway_rl.training.devices import DeviceUnavailable
-    from runway_rl.training.validate import ConfigError
-
-    if isinstance(err, (ConfigError, CheckpointError, DeviceUnavailable)):
+    if _is_project_error(err):
         return _one_line(str(err))
     if isinstance(err, MissingConfigException):  # an unknown option of a config group
         return _missing_option(str(err))
@@ -46,6 +42,21 @@ def config_error_message(err: BaseException) -> str | None:
     if isinstance(err, HydraException) and "override" in str(err).lower():
         return _one_line(str(err))
     return None
+
+
+# the project's own configuration errors, (module, class): looked up in sys.modules, so that
+# classifying an error never imports torch (an instance implies that its module is loaded)
+_PROJECT_ERRORS = (("runway_rl.training.validate", "ConfigError"),
+                   ("runway_rl.training.checkpoint", "CheckpointError"),
+                   ("runway_rl.training.devices", "DeviceUnavailable"))
+
+
+def _is_project_error(err: BaseException) -> bool:
+    for module, name in _PROJECT_ERRORS:
+        mod = sys.modules.get(module)
+        if mod is not None and isinstance(err, getattr(mod, name)):
+            return True
+    return False
 
 
 def _one_line(msg: str) -> str:

@@ -62,7 +62,6 @@ def run(cfg: DictConfig) -> int:
     return 0
 
 
-@hydra.main(config_path="../conf", config_name="export", version_base=None)
 def _output_dir() -> Path:
     """Hydra's output directory of this call (outputs/export/DATE_TIME)."""
     try:
@@ -73,6 +72,7 @@ def _output_dir() -> Path:
         return Path("outputs") / "export"
 
 
+@hydra.main(config_path="../conf", config_name="export", version_base=None)
 def main(cfg: DictConfig) -> None:
     try:
         code = run(cfg)
@@ -83,4 +83,6 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from runway_rl.cli import run_hydra
+
+    run_hydra(main)  # a configuration error: one line on stderr, exit status 2

@@ -88,4 +88,6 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from runway_rl.cli import run_hydra
+
+    run_hydra(main)  # a configuration error: one line on stderr, exit status 2

@@ -72,7 +72,7 @@ def train_cli(run_dir: Path, *overrides: str, timeout: float = 300
 
 def tiny_train(run_dir: Path, *overrides: str):
     """An in-process tiny training: (config, run dir, result of ``train``)."""
-    from runway_rl.train import train
+    from runway_rl.training.loop import train
     from runway_rl.training.resume import prepare_run
 
     cfg, run, _ = prepare_run(compose(*TINY, *overrides), run_dir=run_dir)
@@ -113,7 +113,7 @@ def final_run(tmp_path_factory, tiny_run) -> tuple:
 @pytest.fixture
 def collector_procs(monkeypatch) -> dict:
     """Records the worker processes of every collector ``train`` builds: {"procs": [...]}."""
-    import runway_rl.train as train_mod
+    import runway_rl.training.loop as train_mod
 
     seen: dict = {}
     real = train_mod.make_collector

@@ -49,8 +49,8 @@ def test_only_a_better_score_replaces_the_best_and_it_survives_a_restart(tmp_pat
 
 
 def test_select_best_exports_the_best_and_reports_on_other_worlds(tiny_run):
-    from runway_rl.train import run_evaluation
     from runway_rl.training.artifacts import load_policy
+    from runway_rl.training.loop import run_evaluation
 
     cfg, doc = run_config(tiny_run), json.loads((tiny_run / "eval.json").read_text())
     info = json.loads((tiny_run / BEST_JSON).read_text())

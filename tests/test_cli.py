@@ -72,6 +72,9 @@ def test_argparse_clis_report_one_line(capsys):
 @pytest.mark.parametrize("module, args, line", [
     ("runway_rl.train", ["algo.learning_rate=0.1"], "error: algo.learning_rate: unknown key "),
     ("runway_rl.evaluate", ["guidance=spiral"], "error: guidance must be one of ['learned', "),
+    ("runway_rl.guide", ["bogus=1"], "error: bogus: unknown key (known: env, "),
+    ("runway_rl.sitl", ["vehicles=two"], "error: vehicles: "),
+    ("runway_rl.export", ["format=7", "bogus=1"], "error: bogus: unknown key "),
 ])
 def test_cli_prints_one_line_and_exits_2(tmp_path, module, args, line):
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
@@ -81,3 +84,33 @@ def test_cli_prints_one_line_and_exits_2(tmp_path, module, args, line):
                          check=False)
     assert res.returncode == 2, res.stderr[-2000:]
     assert res.stderr.startswith(line) and res.stderr.count("\n") == 1, res.stderr[-2000:]
+
+
+def test_project_errors_are_classified_without_importing_their_modules():
+    """``config_error_message`` looks the project's error classes up in ``sys.modules``: each
+    entry names a real exception class, and an instance of each becomes its one line."""
+    import importlib
+
+    from runway_rl.cli import _PROJECT_ERRORS
+
+    for module, name in _PROJECT_ERRORS:
+        cls = getattr(importlib.import_module(module), name)
+        assert issubclass(cls, Exception)
+        assert config_error_message(cls("bad thing\n  here")) == "bad thing here"
+    assert config_error_message(ValueError("not a config error")) is None
+
+
+def test_a_bad_key_is_reported_before_torch_is_imported(tmp_path):
+    """Composition errors (unknown key, wrong type, unknown option) need neither torch nor
+    TorchRL: the CLI reports them without importing either (~1 s instead of ~8 s)."""
+    code = ("import runpy, sys\n"
+            f"sys.argv = ['runway_rl.train', 'algo.learning_rate=0.1', 'hydra.run.dir={tmp_path}']\n"
+            "try:\n    runpy.run_module('runway_rl.train', run_name='__main__')\n"
+            "except SystemExit as e:\n    code = e.code\n"
+            "print(code, 'torch' in sys.modules, 'torchrl' in sys.modules)\n")
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    env.pop("HYDRA_FULL_ERROR", None)
+    res = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True,
+                         text=True, timeout=120, check=False)
+    assert res.stdout.split() == ["2", "False", "False"], res.stderr[-2000:]
+    assert res.stderr.startswith("error: algo.learning_rate: unknown key "), res.stderr[-2000:]

@@ -35,8 +35,8 @@ def test_experiment_trains_evaluates_and_checkpoints(name, tmp_path):
     """The training's own builder on each experiment's task (its networks at full size):
     n-step transitions of a rollout fill the replay, one learner step, a short
     evaluation, a checkpoint that a resume reads back."""
-    from runway_rl.train import run_evaluation
     from runway_rl.training.build import build_run
+    from runway_rl.training.loop import run_evaluation
 
     cfg = _compose(f"+experiment={name}", "replay.capacity=1000", "algo.batch_size=8",
                    "logger.wandb.enabled=false", "env.max_steps=8",

@@ -331,8 +331,8 @@ def test_a_run_stopped_in_dagger_resumes_it_and_then_drops_its_rounds(tmp_path, 
     from conftest import TINY, compose
 
     from runway_rl.demos import dagger
-    from runway_rl.train import dagger_dir, train
     from runway_rl.training.interrupt import StopRequested
+    from runway_rl.training.loop import dagger_dir, train
     from runway_rl.training.resume import prepare_run
 
     real, seen = dagger.dagger_pretrain, []

@@ -39,7 +39,7 @@ def test_node_loss_on_a_joined_cluster_then_resume_on_a_local_one(tmp_path):
 def _node_loss_scenario(tmp: Path) -> None:
     from ray.cluster_utils import Cluster
 
-    import runway_rl.train as train_mod
+    import runway_rl.training.loop as train_mod
 
     # one CPU per node and per worker: the two workers must land on different nodes;
     # a fast health check: a removed node is declared dead within ~2 s

@@ -37,7 +37,7 @@ def make_result(results: Path, name: str, experiment: str, *overrides: str, time
 
     from runway_rl.envs import RunwayConfig
     from runway_rl.reporting.records import write_json
-    from runway_rl.train import BASELINES, final_cases
+    from runway_rl.training.loop import BASELINES, final_cases
 
     cfg = compose(f"+experiment={experiment}", *SMALL, *overrides)
     d = results / name
@@ -97,7 +97,7 @@ def test_eval_json_holds_the_baselines_on_the_same_worlds(tiny_run):
 def test_a_baseline_that_raises_is_recorded(monkeypatch):
     from runway_rl.envs import RunwayConfig
     from runway_rl.guidance import GUIDANCES
-    from runway_rl.train import baseline_evaluation
+    from runway_rl.training.loop import baseline_evaluation
 
     class Broken:
         def __init__(self, cfg):
@@ -114,7 +114,7 @@ def test_a_baseline_that_raises_is_recorded(monkeypatch):
 def test_study_figures_from_result_dirs(results, tmp_path, monkeypatch, capsys):
     """Every study figure builds from eval.json / learning_curve.csv files; baselines a
     result lacks are computed into the cache (not into results/) and read back from it."""
-    import runway_rl.train as train_mod
+    import runway_rl.training.loop as train_mod
     from runway_rl.reporting.baselines import Baselines
     from runway_rl.reporting.figures import study_figures
 

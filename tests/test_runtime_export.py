@@ -86,6 +86,22 @@ def test_export_cli_writes_and_checks(tmp_path):
             export_cli.run(bad)
 
 
+def test_export_command_line_writes_a_checked_model(tmp_path):
+    """``python -m runway_rl.export run=... out=...``: the command itself, as the README gives it."""
+    import os
+    import subprocess
+    import sys
+
+    out = tmp_path / "actor.onnx"
+    res = subprocess.run([sys.executable, "-m", "runway_rl.export", f"run={POLICY}", f"out={out}",
+                          "check=200", f"hydra.run.dir={tmp_path}"],
+                         cwd=Path(__file__).parents[1], capture_output=True, text=True,
+                         env={**os.environ, "OMP_NUM_THREADS": "1"}, timeout=300, check=False)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert f"wrote {out}" in res.stdout and "check on 200 observations" in res.stdout
+    assert res.stdout.rstrip().endswith(": ok") and OnnxActor(out).obs_dim == 46
+
+
 def test_onnx_policy_function_is_the_onnx_actor(exported):
     from tensordict import TensorDict
 

@@ -156,7 +156,7 @@ def test_weight_push_is_bounded():
 
 
 def test_collector_is_shut_down_on_exception(tmp_path, monkeypatch, collector_procs):
-    import runway_rl.train as train_mod
+    import runway_rl.training.loop as train_mod
 
     def boom(*args, **kwargs):
         raise RuntimeError("learner exploded")
@@ -177,7 +177,7 @@ def test_dead_worker_stops_cleanly_with_a_checkpoint(tmp_path, monkeypatch, coll
                                                      race):
     """A killed worker stops the run with a checkpoint, whether the learner's liveness check
     sees it or it dies after the check (then the bounded weight push notices)."""
-    import runway_rl.train as train_mod
+    import runway_rl.training.loop as train_mod
 
     seen = collector_procs
     cfg, run, _ = prepare_run(compose(*TINY, "trainer.max_updates=1000"), run_dir=tmp_path / "w")

@@ -131,7 +131,7 @@ def test_missing_and_corrupt_checkpoints_are_clear(tmp_path):
 def test_cuda_request_without_cuda_is_an_error(tmp_path):
     if torch.cuda.is_available():
         pytest.skip("this machine has CUDA")
-    from runway_rl.train import train
+    from runway_rl.training.loop import train
 
     cfg, run, _ = prepare_run(compose(*TINY, "device=cuda"), run_dir=tmp_path / "c")
     with pytest.raises(RuntimeError, match="CUDA is not available"):

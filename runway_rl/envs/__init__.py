@@ -1,6 +1,17 @@
-"""The runway inspection task: geometry, coverage, dynamics, failures, observation, reward."""
+"""The runway inspection task: geometry, coverage, dynamics, failures, observation, reward.
+
+``RunwayInspectionEnv`` is imported on first use (PEP 562): the config alone needs no
+torch or TorchRL, so a CLI composes and checks its configuration in ~1 s before they load.
+"""
 
 from runway_rl.envs.config import RunwayConfig, preset
-from runway_rl.envs.runway_env import RunwayInspectionEnv
 
 __all__ = ["RunwayConfig", "RunwayInspectionEnv", "preset"]
+
+
+def __getattr__(name: str):
+    if name == "RunwayInspectionEnv":
+        from runway_rl.envs.runway_env import RunwayInspectionEnv
+
+        return RunwayInspectionEnv
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

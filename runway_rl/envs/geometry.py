@@ -6,9 +6,10 @@ Tile [j, k] spans x in [-L/2 + j·lx, -L/2 + (j+1)·lx] and y in [-W/2 + k·ly, 
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import torch
+if TYPE_CHECKING:
+    import torch
 
 
 def shape_mask(shape: Any, tiles_long: int, tiles_wide: int) -> list[list[bool]]:
@@ -47,8 +48,12 @@ def shape_mask(shape: Any, tiles_long: int, tiles_wide: int) -> list[list[bool]]
 
 
 def tile_edges(length: float, width: float, tiles_long: int, tiles_wide: int,
-               dtype: torch.dtype = torch.float64, device=None):
-    """Tile edges along x [tiles_long + 1] and y [tiles_wide + 1], in m."""
+               dtype: torch.dtype | None = None, device=None):
+    """Tile edges along x [tiles_long + 1] and y [tiles_wide + 1], in m (dtype default
+    float64). torch is imported here: the shape masks, which every config checks, need none."""
+    import torch
+
+    dtype = torch.float64 if dtype is None else dtype
     ex = torch.linspace(-length / 2, length / 2, tiles_long + 1, dtype=dtype, device=device)
     ey = torch.linspace(-width / 2, width / 2, tiles_wide + 1, dtype=dtype, device=device)
     return ex, ey

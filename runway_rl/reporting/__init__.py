@@ -1,6 +1,6 @@
 """Everything that turns results into something to read: numbers of the paper, JSON
 records, tables, figures and animations. No training and no evaluation logic of its
-own (missing baseline numbers are computed by ``train.baseline_evaluation``).
+own (missing baseline numbers are computed by ``training.loop.baseline_evaluation``).
 
 * ``paper``      — the paper's Table 1 and reference points, which row a case compares with;
 * ``records``    — the one JSON writer (strict: NaN → null);

@@ -1,7 +1,7 @@
 """The classical baselines' numbers beside a result, for the figures and tables.
 
 A result trained since issue 13 carries them in its eval.json (``"baselines"``:
-{guidance: {mode key: statistics}}, written by ``train.baseline_evaluation``). For an
+{guidance: {mode key: statistics}}, written by ``training.loop.baseline_evaluation``). For an
 older one, or a task with no result, they are computed here with that same function on
 the same worlds and modes (the result's ``config.yaml``, else the experiment's config) and
 cached as JSON under ``cache`` — never written into ``results/``. A cache entry is keyed by
@@ -46,9 +46,9 @@ def cache_key(guidance: str, mode: str, env_cfg: RunwayConfig, cfg: DictConfig) 
 
 def evaluate_cached(guidance: str, mode: str, env_cfg: RunwayConfig, cfg: DictConfig,
                     cache: Path | None) -> dict:
-    """Statistics of ``guidance`` in mode key ``mode`` (``train.final_cases``), or
+    """Statistics of ``guidance`` in mode key ``mode`` (``training.loop.final_cases``), or
     {"error": "..."}; read from / written to ``cache`` (None: not cached)."""
-    from runway_rl.train import baseline_evaluation
+    from runway_rl.training.loop import baseline_evaluation
 
     key = cache_key(guidance, mode, env_cfg, cfg)
     digest = hashlib.sha1(json.dumps(jsonable(key), sort_keys=True).encode()).hexdigest()[:16]
@@ -69,7 +69,7 @@ def fill(have: dict, env_cfg: RunwayConfig, cfg: DictConfig, guidances, modes,
     """{guidance: {mode key: statistics}} (or {"error": ...}) for ``guidances`` in
     ``modes`` (None: every final-evaluation mode; modes the task has not are left out),
     taken from ``have`` (an eval.json's "baselines") where there, else computed."""
-    from runway_rl.train import final_cases
+    from runway_rl.training.loop import final_cases
 
     keys = [k for k in final_cases(env_cfg) if modes is None or k in modes]
     out = {}
