@@ -27,6 +27,6 @@ device: cpu
 
 hydra:
   run:
-    dir: outputs/eval/${name}/${guidance}/${now:%Y-%m-%d_%H-%M-%S}
+    dir: outputs/eval/${task_name:${name},${run},${checkpoint},${guidance}}/${guidance}/${now:%Y-%m-%d_%H-%M-%S}
   job:
     chdir: false

@@ -47,6 +47,6 @@ device: cpu
 
 hydra:
   run:
-    dir: outputs/guide/${name}/${now:%Y-%m-%d_%H-%M-%S}
+    dir: outputs/guide/${task_name:${name},${run},${checkpoint}}/${now:%Y-%m-%d_%H-%M-%S}
   job:
     chdir: false

@@ -20,9 +20,35 @@ import os
 import re
 import sys
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, NoReturn
 
+from omegaconf import OmegaConf
+
 USAGE_ERROR = 2
+
+
+def task_name(default, run=None, checkpoint=None, guidance="learned") -> str:
+    """The task of a trained run: ``name`` in the config.yaml of ``checkpoint or run`` (a run
+    directory, its policy file or a checkpoint directory inside it), else ``default``; also
+    ``default`` for a classical ``guidance`` (it flies ``+experiment=``'s task). Registered
+    as the resolver ``${task_name:...}`` that names the output directories of evaluate and
+    guide, so that ``run=results/outdoor2q`` writes under ``outputs/.../outdoor2q/``."""
+    src = checkpoint or run
+    if src is None or guidance != "learned":
+        return str(default)
+    path = Path(str(src))
+    for parent in (path, *path.parents[:2]):  # run dir, policy file, checkpoints/latest
+        conf = parent / "config.yaml"
+        if parent.is_dir() and conf.is_file():
+            try:
+                return str(OmegaConf.load(conf).get("name") or default)
+            except Exception:  # noqa: BLE001 (a broken file: the CLI reports it when it loads the run)
+                return str(default)
+    return str(default)
+
+
+OmegaConf.register_new_resolver("task_name", task_name, replace=True)
 
 
 def config_error_message(err: BaseException) -> str | None:
@@ -147,4 +173,5 @@ def run_argparse(main: Callable[[], Any], user_errors: tuple = (ValueError, File
         _report(_one_line(str(err)))
 
 
-__all__ = ["USAGE_ERROR", "ArgumentParser", "config_error_message", "run_argparse", "run_hydra"]
+__all__ = ["USAGE_ERROR", "ArgumentParser", "config_error_message", "run_argparse", "run_hydra",
+           "task_name"]

@@ -22,21 +22,21 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
+from runway_rl.cli import task_name
 from runway_rl.envs import RunwayConfig
 from runway_rl.envs.config import DYNAMICS
 from runway_rl.evaluation.cli_config import GUIDANCE_CHOICES
-from runway_rl.evaluation.harness import evaluate
-from runway_rl.evaluation.initial_conditions import parse_failure
 from runway_rl.reporting.paper import paper_row, paper_times
 from runway_rl.reporting.records import read_json, write_json
 from runway_rl.reporting.tables import EVAL_COLUMNS, eval_row, markdown_table
-from runway_rl.training.validate import ConfigError
 
 log = logging.getLogger("runway_rl.evaluate")
 
 
 def load_guidance(cfg: DictConfig):
     """(guidance module, env config) for ``cfg.guidance``."""
+    from runway_rl.training.validate import ConfigError
+
     name = cfg.guidance
     if name not in GUIDANCE_CHOICES:
         raise ConfigError(f"guidance must be one of {list(GUIDANCE_CHOICES)}, got {name!r}")
@@ -73,19 +73,17 @@ def mode_key(mode: str, failure) -> str:
 
 def case_name(cfg: DictConfig) -> str:
     """The experiment's name: a trained run's own (its config.yaml), else ``cfg.name``."""
-    src = cfg.checkpoint or cfg.run
-    if cfg.guidance == "learned" and src is not None:
-        path = Path(src)
-        for parent in (path, *path.parents[:2]):  # run dir, policy file, checkpoints/latest
-            conf = parent / "config.yaml"
-            if parent.is_dir() and conf.is_file():
-                return str(OmegaConf.load(conf).get("name") or cfg.name)
-    return cfg.name
+    return task_name(cfg.name, cfg.run, cfg.checkpoint, cfg.guidance)
 
 
 def run(cfg: DictConfig, out_dir: Path | None = None) -> dict:
     """Evaluate as configured; writes eval.json and eval.md into ``cfg.out`` or, when it
-    is unset, ``out_dir`` (the CLI passes Hydra's output dir); returns the JSON document."""
+    is unset, ``out_dir`` (the CLI passes Hydra's output dir); returns the JSON document.
+    torch and TorchRL load here, after Hydra's composition: a bad key is reported first."""
+    from runway_rl.evaluation.harness import evaluate
+    from runway_rl.evaluation.initial_conditions import parse_failure
+    from runway_rl.training.validate import ConfigError
+
     out = Path(cfg.out) if cfg.out else out_dir
     if out is None:
         raise ConfigError("out=<directory> is needed outside the CLI (where Hydra's output "

@@ -114,3 +114,29 @@ def test_a_bad_key_is_reported_before_torch_is_imported(tmp_path):
                          text=True, timeout=120, check=False)
     assert res.stdout.split() == ["2", "False", "False"], res.stderr[-2000:]
     assert res.stderr.startswith("error: algo.learning_rate: unknown key "), res.stderr[-2000:]
+
+
+def test_output_dirs_are_named_after_the_runs_task(tmp_path):
+    """``run=results/outdoor2q`` writes under outputs/eval/outdoor2q/ and outputs/guide/outdoor2q/
+    (the run's task, from its config.yaml), not under the default ``name`` (indoor1q)."""
+    from hydra import compose, initialize_config_dir
+
+    import runway_rl.evaluation.cli_config  # the schemas the two configs extend
+    import runway_rl.runtime.cli_config  # noqa: F401
+    from runway_rl.cli import task_name
+
+    run = ROOT / "results" / "outdoor2q"
+    assert task_name("indoor1q", str(run)) == "outdoor2q"
+    assert task_name("indoor1q", None, str(run / "policy.pt")) == "outdoor2q"
+    assert task_name("indoor1q", str(run), guidance="planner") == "indoor1q"  # flies name's task
+    assert task_name("indoor1q", str(tmp_path / "missing")) == "indoor1q"  # the CLI reports it
+    (tmp_path / "config.yaml").write_text("name: [unclosed\n")
+    assert task_name("indoor1q", str(tmp_path)) == "indoor1q"
+    with initialize_config_dir(str(ROOT / "conf"), version_base=None):
+        for conf, prefix in (("evaluate", "outputs/eval/outdoor2q/learned/"),
+                             ("guide", "outputs/guide/outdoor2q/")):
+            cfg = compose(conf, overrides=[f"run={run}"], return_hydra_config=True)
+            assert str(cfg.hydra.run.dir).startswith(prefix), cfg.hydra.run.dir
+        cfg = compose("evaluate", overrides=["+experiment=outdoor1q", "guidance=planner"],
+                      return_hydra_config=True)
+        assert str(cfg.hydra.run.dir).startswith("outputs/eval/outdoor1q/planner/")

@@ -1,6 +1,18 @@
-"""Evaluation of any guidance on seeded worlds: harness, statistics, lower bound, tables."""
+"""Evaluation of any guidance on seeded worlds: harness, statistics, lower bound, tables.
 
-from runway_rl.evaluation.harness import evaluate, run_episodes
-from runway_rl.evaluation.lower_bound import solve_time_lower_bound
+The harness loads on first use (PEP 562): the evaluate CLI's config schema
+(``cli_config.py``) lives here and must not pull in torch before Hydra's composition.
+"""
+
+_LAZY = {"evaluate": "runway_rl.evaluation.harness", "run_episodes": "runway_rl.evaluation.harness",
+         "solve_time_lower_bound": "runway_rl.evaluation.lower_bound"}
 
 __all__ = ["evaluate", "run_episodes", "solve_time_lower_bound"]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
