@@ -30,7 +30,7 @@ trainer:
 
 hydra:
   searchpath:
-    - file://sweeps   # multirun definitions: +sweep=NAME (run from the repo root)
+    - file://${runway_rl_dir:}/sweeps   # multirun definitions: +sweep=NAME (from any directory)
   run:
     dir: outputs/${name}/${now:%Y-%m-%d_%H-%M-%S}
   sweep:

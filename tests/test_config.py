@@ -112,6 +112,9 @@ def test_presets_follow_the_paper():
     ("demos.failure_prob=1.5", "demos.failure_prob must be null (as in training) or lie in"),
     ("demos.failure_window=0", "demos.failure_window must be null (as in training) or > 0"),
     ("demos.dagger_threads=-1", "demos.dagger_threads must be >= 0"),
+    ("+trainer.max_update=5", "trainer.max_update: unknown key (known: max_updates,"),  # '+' adds
+    ("+sweepx=1", "sweepx: unknown key (known: env, algo,"),
+    ("+env.foo=1", "env.foo: unknown key (known: length,"),
 ])
 def test_bad_values_fail_naming_the_key(override, key):
     cfg = _compose(override)

@@ -56,3 +56,20 @@ def test_delay_sweep_is_eight_runs_named_as_the_figures_read_them():
                   for d in DELAY_STEPS for h in (True, False))
     assert got == want
     assert len({c.export for c in jobs}) == 8
+
+
+@pytest.mark.parametrize("sweep", ["grid_size", "swarm_size", "shapes", "delay",
+                                   "fault_tolerance", "seeds"])
+def test_every_sweep_job_has_only_schema_keys_from_any_directory(sweep, tmp_path, monkeypatch):
+    """sweeps/ is on the search path by its absolute path: ``-m +sweep=NAME`` composes the same
+    jobs from any working directory (before, from outside the repository, ``+sweep=delay``
+    found no group and added a key ``sweep: delay``, and the default task trained). Every
+    job passes the check that rejects keys the schema lacks."""
+    from runway_rl.training.validate import check_known_keys
+
+    monkeypatch.chdir(tmp_path)
+    jobs = sweep_jobs(sweep)
+    assert jobs
+    for c in jobs:
+        check_known_keys(c)
+        assert "sweep" not in c

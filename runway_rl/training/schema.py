@@ -8,9 +8,11 @@ Value ranges are checked by :func:`runway_rl.training.validate.validate_config`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
+from omegaconf import OmegaConf
 
 from runway_rl.envs.config import RunwayConfig
 
@@ -168,8 +170,15 @@ class TrainConfig:
     export: str | None = None  # copy the small artefacts here at the end (e.g. results/indoor1q)
 
 
+REPO_DIR = Path(__file__).resolve().parents[2]  # conf/ and sweeps/ live here
+
+
 def register_configs() -> None:
+    """The schema as ``base_train``, and ``${runway_rl_dir:}`` (the repository's directory),
+    which puts ``sweeps/`` on conf/config.yaml's search path by its absolute path: ``-m
+    +sweep=NAME`` finds its sweep from any working directory."""
     ConfigStore.instance().store(name="base_train", node=TrainConfig)
+    OmegaConf.register_new_resolver("runway_rl_dir", lambda: str(REPO_DIR), replace=True)
 
 
 register_configs()

@@ -1,10 +1,15 @@
 """Value checks on a composed training config, run before anything starts.
 
-Hydra's typed schema already rejects unknown keys and wrong types; this catches values
-out of range. Every error is a ``ConfigError`` (a ValueError) naming the key.
+Hydra's typed schema already rejects unknown keys and wrong types (``key=value``); a
+``+key=value`` override adds its key past the schema, so ``validate_config`` rejects keys the
+schema lacks first. Then values out of range. Every error is a ``ConfigError`` (a
+ValueError) naming the key.
 """
 
 from __future__ import annotations
+
+import dataclasses
+import typing
 
 from omegaconf import DictConfig, OmegaConf
 
@@ -24,6 +29,35 @@ def _need(cond: bool, key: str, what: str, value) -> None:
         raise ConfigError(f"{key} {what} (got {value!r})")
 
 
+def unknown_keys(node: DictConfig, schema: type, prefix: str = "") -> list[str]:
+    """Keys of ``node`` (dotted, recursively) that the dataclass ``schema`` does not have."""
+    hints = typing.get_type_hints(schema)
+    names = {f.name for f in dataclasses.fields(schema)}
+    out = []
+    for key in node:
+        if key not in names:
+            out.append(f"{prefix}{key}")
+        elif dataclasses.is_dataclass(hints.get(key)) and isinstance(node[key], DictConfig):
+            out += unknown_keys(node[key], hints[key], f"{prefix}{key}.")
+    return out
+
+
+def check_known_keys(cfg: DictConfig) -> None:
+    """A key the training schema lacks (added by ``+key=value``) is a ConfigError naming it:
+    the run would ignore it."""
+    from runway_rl.training.schema import TrainConfig
+
+    bad = unknown_keys(cfg, TrainConfig)
+    if bad:
+        key = bad[0]
+        parent = TrainConfig
+        for part in key.split(".")[:-1]:
+            parent = typing.get_type_hints(parent)[part]
+        known = ", ".join(f.name for f in dataclasses.fields(parent))
+        raise ConfigError(f"{key}: unknown key (known: {known}); the training would ignore it "
+                          "(a '+key=value' override adds a key, 'key=value' sets one)")
+
+
 def env_config(cfg: DictConfig) -> RunwayConfig:
     """Build the RunwayConfig of ``cfg.env``; its own checks (the only ones on the env)
     name the field, reported as env.<field>."""
@@ -36,7 +70,8 @@ def env_config(cfg: DictConfig) -> RunwayConfig:
 
 
 def validate_config(cfg: DictConfig) -> RunwayConfig:
-    """Check every section's values; returns the env config."""
+    """Check every section's keys and values; returns the env config."""
+    check_known_keys(cfg)
     env = env_config(cfg)
     a, c, r, e, t = cfg.algo, cfg.collector, cfg.replay, cfg.eval, cfg.trainer
     _need(a.name == "d4pg", "algo.name", "must be 'd4pg'", a.name)
