@@ -47,6 +47,12 @@ def test_cli_run_writes_its_artefacts(tiny_run):
     assert [row.get("dagger_round") for row in curve] == [None, 0.0, None, None, None]
     assert curve[0]["wall_s"] == 0 < curve[1]["wall_s"] <= curve[2]["wall_s"]
     assert [r["round"] for r in ev["pretraining"]] == [0, 1]  # the round + its scoring flight
+    # the round's evaluation is also logged, against the round (the loggers' "dagger" group)
+    scalars = tiny_run / "csv" / "outdoor2q" / "scalars" / "dagger"
+    logged = (scalars / "success_rate.csv").read_text().split()
+    assert [tuple(map(float, line.split(","))) for line in logged] == [(0.0,
+                                                                          curve[1]["success_rate"])]
+    assert (scalars / "wall_s.csv").is_file() and not (scalars / "updates.csv").exists()
     assert load_checkpoint(tiny_run)["counters"]["updates"] == 20
 
 

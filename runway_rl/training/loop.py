@@ -144,13 +144,17 @@ def periodic_evaluation(run: Run, best: BestPolicy, logger: RunLogger) -> dict:
     return stats
 
 
-def dagger_round_evaluation(run: Run, round_: int) -> dict:
+def dagger_round_evaluation(run: Run, round_: int, logger: RunLogger) -> dict:
     """After DAgger round ``round_``'s fit: a curve row marked ``dagger_round`` (so that the
-    curve and the time to target see DAgger learn, not a step at its end). Not offered to
-    the best-policy selection: DAgger keeps its own best actor, which the row after
-    pre-training evaluates."""
+    curve and the time to target see DAgger learn, not a step at its end), logged as
+    ``dagger/*`` against the round (TorchRL's loggers keep one step per metric group, so
+    these rounds, all at update 0, do not collide with ``eval/*``). Not offered to the
+    best-policy selection: DAgger keeps its own best actor, which the row after pre-training
+    evaluates."""
     row, stats = curve_row(run)
     run.state.curve.append({**row, "dagger_round": round_})
+    logger.log({f"dagger/{k}": v for k, v in row.items() if k not in run.counters
+                or k == "wall_s"}, round_)
     return stats
 
 
@@ -217,7 +221,7 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False, parts: Run | Non
             if c["updates"] == 0 and not st.curve:
                 last_eval.update(periodic_evaluation(run, best, logger))
             st.start_clock()  # the first evaluation is not training time
-            if pretrain(run, stop, bar):  # the curve shows where pre-training left the actor
+            if pretrain(run, stop, bar, logger):  # the curve: where pre-training left the actor
                 last_eval.update(periodic_evaluation(run, best, logger))
             batches = iter(collector)
             while not stop.requested and c["updates"] < t.max_updates:
@@ -273,7 +277,7 @@ def dagger_dir(run_dir: Path) -> Path:
     return Path(run_dir) / "checkpoints" / "dagger"
 
 
-def pretrain(run: Run, stop: GracefulStop, bar) -> bool:
+def pretrain(run: Run, stop: GracefulStop, bar, logger: RunLogger) -> bool:
     """Before collection, in a fresh run: ``demos.dagger_rounds`` DAgger rounds of the
     actor (``demos/dagger.py``), then ``demos.pretrain_updates`` D4PG updates on the
     demonstrations alone; a checkpoint after them. Returns whether it pre-trained.
@@ -289,7 +293,7 @@ def pretrain(run: Run, stop: GracefulStop, bar) -> bool:
         kwargs = demonstrator_kwargs(d)
 
         def after_fit(r: int) -> None:  # the fit's actor on the curve, and in the bar
-            stats = dagger_round_evaluation(run, r)
+            stats = dagger_round_evaluation(run, r, logger)
             _show(bar, stats, f"DAgger {r + 1}/{d.dagger_rounds} rounds")
         run.state.pretraining = dagger_pretrain(
             run.actor, demos_env_config(run.env_cfg, d), d.guidance, rounds=d.dagger_rounds,
