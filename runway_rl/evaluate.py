@@ -29,22 +29,16 @@ from runway_rl.evaluation.cli_config import GUIDANCE_CHOICES
 from runway_rl.reporting.paper import paper_row, paper_times
 from runway_rl.reporting.records import read_json, write_json
 from runway_rl.reporting.tables import EVAL_COLUMNS, eval_row, markdown_table
+from runway_rl.training.config_error import ConfigError
 
 log = logging.getLogger("runway_rl.evaluate")
 
 
 def load_guidance(cfg: DictConfig):
     """(guidance module, env config) for ``cfg.guidance``."""
-    from runway_rl.training.validate import ConfigError
-
-    name = cfg.guidance
-    if name not in GUIDANCE_CHOICES:
-        raise ConfigError(f"guidance must be one of {list(GUIDANCE_CHOICES)}, got {name!r}")
+    name = _guidance_name(cfg)
     if name == "learned":
         src = cfg.checkpoint or cfg.run
-        if src is None:
-            raise ConfigError("guidance=learned needs run=<run directory> or "
-                              "checkpoint=<policy file or checkpoint>")
         from runway_rl.training.artifacts import load_policy
 
         try:
@@ -76,18 +70,36 @@ def case_name(cfg: DictConfig) -> str:
     return task_name(cfg.name, cfg.run, cfg.checkpoint, cfg.guidance)
 
 
+def _guidance_name(cfg: DictConfig) -> str:
+    """``cfg.guidance``, checked: a known name, and a policy to load for ``learned``."""
+    name = cfg.guidance
+    if name not in GUIDANCE_CHOICES:
+        raise ConfigError(f"guidance must be one of {list(GUIDANCE_CHOICES)}, got {name!r}")
+    if name == "learned" and (cfg.checkpoint or cfg.run) is None:
+        raise ConfigError("guidance=learned needs run=<run directory> or "
+                          "checkpoint=<policy file or checkpoint>")
+    return name
+
+
 def run(cfg: DictConfig, out_dir: Path | None = None) -> dict:
     """Evaluate as configured; writes eval.json and eval.md into ``cfg.out`` or, when it
     is unset, ``out_dir`` (the CLI passes Hydra's output dir); returns the JSON document.
-    torch and TorchRL load here, after Hydra's composition: a bad key is reported first."""
-    from runway_rl.evaluation.harness import evaluate
-    from runway_rl.evaluation.initial_conditions import parse_failure
-    from runway_rl.training.validate import ConfigError
-
+    torch and TorchRL load after the checks that need neither (a bad key, guidance or mode
+    is reported in ~1 s)."""
     out = Path(cfg.out) if cfg.out else out_dir
     if out is None:
         raise ConfigError("out=<directory> is needed outside the CLI (where Hydra's output "
                          "directory is the default)")
+    _guidance_name(cfg)
+    modes = list(cfg.modes)
+    if not modes:
+        raise ConfigError("modes must list at least one of kinematics, dynamics")
+    bad = [m for m in modes if m not in DYNAMICS]
+    if bad:
+        raise ConfigError(f"modes must be a list of {list(DYNAMICS)}, got {modes}")
+    from runway_rl.evaluation.harness import evaluate
+    from runway_rl.evaluation.initial_conditions import parse_failure
+
     guidance, env_cfg = load_guidance(cfg)
     name = case_name(cfg)
     if not isinstance(env_cfg, RunwayConfig):
@@ -98,12 +110,6 @@ def run(cfg: DictConfig, out_dir: Path | None = None) -> dict:
                                 else raw, env_cfg)
     except ValueError as err:
         raise ConfigError(f"failure={raw}: {err}") from None
-    modes = list(cfg.modes)
-    if not modes:
-        raise ConfigError("modes must list at least one of kinematics, dynamics")
-    bad = [m for m in modes if m not in DYNAMICS]
-    if bad:
-        raise ConfigError(f"modes must be a list of {list(DYNAMICS)}, got {modes}")
     from runway_rl.training.devices import resolve_device
 
     device = resolve_device(cfg.device)

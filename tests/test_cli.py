@@ -100,12 +100,20 @@ def test_project_errors_are_classified_without_importing_their_modules():
     assert config_error_message(ValueError("not a config error")) is None
 
 
-def test_a_bad_key_is_reported_before_torch_is_imported(tmp_path):
-    """Composition errors (unknown key, wrong type, unknown option) need neither torch nor
-    TorchRL: the CLI reports them without importing either (~1 s instead of ~8 s)."""
+@pytest.mark.parametrize("module, args, line", [
+    ("runway_rl.train", ["algo.learning_rate=0.1"], "error: algo.learning_rate: unknown key "),
+    ("runway_rl.evaluate", ["guidance=spiral"], "error: guidance must be one of "),
+    ("runway_rl.evaluate", ["guidance=planner", "modes=[fast]"],
+     "error: modes must be a list of "),
+    ("runway_rl.evaluate", ["guidance=learned"], "error: guidance=learned needs run="),
+])
+def test_a_bad_key_is_reported_before_torch_is_imported(tmp_path, module, args, line):
+    """Composition errors (unknown key, wrong type, unknown option) and evaluate's own key
+    checks need neither torch nor TorchRL: the CLI reports them without importing either
+    (~1 s instead of ~8 s)."""
     code = ("import runpy, sys\n"
-            f"sys.argv = ['runway_rl.train', 'algo.learning_rate=0.1', 'hydra.run.dir={tmp_path}']\n"
-            "try:\n    runpy.run_module('runway_rl.train', run_name='__main__')\n"
+            f"sys.argv = [{module!r}, *{args!r}, 'hydra.run.dir={tmp_path}']\n"
+            "try:\n    runpy.run_module(sys.argv[0], run_name='__main__')\n"
             "except SystemExit as e:\n    code = e.code\n"
             "print(code, 'torch' in sys.modules, 'torchrl' in sys.modules)\n")
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
@@ -113,7 +121,7 @@ def test_a_bad_key_is_reported_before_torch_is_imported(tmp_path):
     res = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True,
                          text=True, timeout=120, check=False)
     assert res.stdout.split() == ["2", "False", "False"], res.stderr[-2000:]
-    assert res.stderr.startswith("error: algo.learning_rate: unknown key "), res.stderr[-2000:]
+    assert res.stderr.startswith(line), res.stderr[-2000:]
 
 
 def test_output_dirs_are_named_after_the_runs_task(tmp_path):

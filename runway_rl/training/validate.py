@@ -18,10 +18,7 @@ from runway_rl.d4pg.replay import STORAGES
 from runway_rl.envs import RunwayConfig
 from runway_rl.envs.worlds import parse_failure
 from runway_rl.training.collector import check_collector
-
-
-class ConfigError(ValueError):
-    """A configuration value is invalid; the message names the key."""
+from runway_rl.training.config_error import ConfigError  # also imported from here
 
 
 def _need(cond: bool, key: str, what: str, value) -> None:
