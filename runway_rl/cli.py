@@ -32,8 +32,8 @@ def task_name(default, run=None, checkpoint=None, guidance="learned") -> str:
     """The task of a trained run: ``name`` in the config.yaml of ``checkpoint or run`` (a run
     directory, its policy file or a checkpoint directory inside it), else ``default``; also
     ``default`` for a classical ``guidance`` (it flies ``+experiment=``'s task). Registered
-    as the resolver ``${task_name:...}`` that names the output directories of evaluate and
-    guide, so that ``run=results/outdoor2q`` writes under ``outputs/.../outdoor2q/``."""
+    as the resolver ``${task_name:...}`` (``training/schema.py``) that names the output
+    directories of evaluate and guide, so that ``run=results/outdoor2q`` writes under ``outputs/.../outdoor2q/``."""
     src = checkpoint or run
     if src is None or guidance != "learned":
         return str(default)
@@ -46,9 +46,6 @@ def task_name(default, run=None, checkpoint=None, guidance="learned") -> str:
             except Exception:  # noqa: BLE001 (a broken file: the CLI reports it when it loads the run)
                 return str(default)
     return str(default)
-
-
-OmegaConf.register_new_resolver("task_name", task_name, replace=True)
 
 
 def config_error_message(err: BaseException) -> str | None:

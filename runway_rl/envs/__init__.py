@@ -9,9 +9,12 @@ from runway_rl.envs.config import RunwayConfig, preset
 __all__ = ["RunwayConfig", "RunwayInspectionEnv", "preset"]
 
 
-def __getattr__(name: str):
-    if name == "RunwayInspectionEnv":
-        from runway_rl.envs.runway_env import RunwayInspectionEnv
+_LAZY = {"RunwayInspectionEnv": "runway_rl.envs.runway_env"}
 
-        return RunwayInspectionEnv
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

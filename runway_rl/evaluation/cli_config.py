@@ -11,7 +11,6 @@ from typing import Any
 
 from hydra.core.config_store import ConfigStore
 
-import runway_rl.cli  # noqa: F401  (registers ${task_name:...}, which names the output dirs)
 from runway_rl.training.schema import TrainConfig
 
 GUIDANCE_CHOICES = ("learned", "zigzag", "planner", "greedy")

@@ -14,7 +14,6 @@ from typing import Any
 
 from hydra.core.config_store import ConfigStore
 
-import runway_rl.cli  # noqa: F401  (registers ${task_name:...}, which names the output dirs)
 from runway_rl.training.schema import TrainConfig
 
 

@@ -174,11 +174,16 @@ REPO_DIR = Path(__file__).resolve().parents[2]  # conf/ and sweeps/ live here
 
 
 def register_configs() -> None:
-    """The schema as ``base_train``, and ``${runway_rl_dir:}`` (the repository's directory),
-    which puts ``sweeps/`` on conf/config.yaml's search path by its absolute path: ``-m
-    +sweep=NAME`` finds its sweep from any working directory."""
+    """The schema as ``base_train`` (every CLI's schema extends it), and the resolvers of
+    conf/: ``${runway_rl_dir:}``, the repository's directory, which puts ``sweeps/`` on
+    config.yaml's search path by its absolute path (``-m +sweep=NAME`` from any working
+    directory), and ``${task_name:...}`` (``runway_rl.cli.task_name``), which names the
+    output directories of evaluate and guide after a run's own task."""
+    from runway_rl.cli import task_name
+
     ConfigStore.instance().store(name="base_train", node=TrainConfig)
     OmegaConf.register_new_resolver("runway_rl_dir", lambda: str(REPO_DIR), replace=True)
+    OmegaConf.register_new_resolver("task_name", task_name, replace=True)
 
 
 register_configs()

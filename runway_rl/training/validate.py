@@ -26,14 +26,15 @@ def _need(cond: bool, key: str, what: str, value) -> None:
         raise ConfigError(f"{key} {what} (got {value!r})")
 
 
-def unknown_keys(node: DictConfig, schema: type, prefix: str = "") -> list[str]:
-    """Keys of ``node`` (dotted, recursively) that the dataclass ``schema`` does not have."""
+def unknown_keys(node: DictConfig, schema: type, prefix: str = "") -> list[tuple[str, type]]:
+    """(dotted key, the dataclass it is not a field of) for every key of ``node``, recursively,
+    that the dataclass ``schema`` lacks."""
     hints = typing.get_type_hints(schema)
     names = {f.name for f in dataclasses.fields(schema)}
     out = []
     for key in node:
         if key not in names:
-            out.append(f"{prefix}{key}")
+            out.append((f"{prefix}{key}", schema))
         elif dataclasses.is_dataclass(hints.get(key)) and isinstance(node[key], DictConfig):
             out += unknown_keys(node[key], hints[key], f"{prefix}{key}.")
     return out
@@ -46,10 +47,7 @@ def check_known_keys(cfg: DictConfig) -> None:
 
     bad = unknown_keys(cfg, TrainConfig)
     if bad:
-        key = bad[0]
-        parent = TrainConfig
-        for part in key.split(".")[:-1]:
-            parent = typing.get_type_hints(parent)[part]
+        key, parent = bad[0]
         known = ", ".join(f.name for f in dataclasses.fields(parent))
         raise ConfigError(f"{key}: unknown key (known: {known}); the training would ignore it "
                           "(a '+key=value' override adds a key, 'key=value' sets one)")
