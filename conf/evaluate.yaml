@@ -16,7 +16,7 @@ defaults:
   - _self_
 
 name: indoor1q
-guidance: learned       # learned | zigzag | planner | greedy
+guidance: learned       # learned | zigzag | planner | greedy | rollout (slow: lookahead)
 run: null               # run directory (guidance=learned): its policy and env config
 checkpoint: null        # or a policy.pt file / checkpoint directory
 failure: null           # null | random | anyT (e.g. any60: a failure in every world, any quad, any time in T s) | [agent, time_s], e.g. failure=[0,20.0]

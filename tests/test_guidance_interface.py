@@ -12,8 +12,8 @@ ACTION, ALIVE = ("agents", "action"), ("agents", "alive")
 
 
 def test_factory_names_and_errors():
-    assert set(GUIDANCES) == {"zigzag", "planner", "greedy"}
-    with pytest.raises(ValueError, match=r"unknown guidance 'spiral'.*greedy.*planner.*zigzag"):
+    assert set(GUIDANCES) == {"zigzag", "planner", "greedy", "rollout"}
+    with pytest.raises(ValueError, match=r"unknown guidance .spiral.*greedy.*planner.*rollout.*zigzag"):
         make_guidance("spiral", preset("indoor"))
     with pytest.raises(TypeError, match="RunwayConfig"):
         make_guidance("greedy", {"length": 4.0})
@@ -23,9 +23,17 @@ def test_factory_names_and_errors():
         make_guidance("planner", preset("indoor"), margin=0.7)
 
 
+def _task(name, env, **kw):
+    """The env preset, or for the rollout planner (17 copies of every world flown to the
+    end at each step: minutes on these tasks) a 3x2-tile indoor area."""
+    if name == "rollout":
+        return preset("indoor", tiles_long=3, tiles_wide=2, max_steps=40, **kw)
+    return preset(env, **kw)
+
+
 @pytest.mark.parametrize("name", sorted(GUIDANCES))
 def test_actions_within_bounds_and_zero_for_failed_quads(name):
-    cfg = preset("outdoor", n_agents=2, dynamics="dynamics")
+    cfg = _task(name, "outdoor", n_agents=2, dynamics="dynamics")
     g = make_guidance(name, cfg)
     assert ACTION in g.out_keys and ("agents", "position") in g.in_keys
     env = RunwayInspectionEnv(cfg, batch_size=8, seed=1)
@@ -49,7 +57,7 @@ def test_actions_within_bounds_and_zero_for_failed_quads(name):
 def test_state_resets_with_the_episode(name):
     """The same module run twice on the same worlds (state reset at step_count == 0 and
     by ``reset()``) gives the same episodes, and a bigger batch re-allocates its state."""
-    cfg = preset("indoor", n_agents=2)
+    cfg = _task(name, "indoor", n_agents=2)
     g = make_guidance(name, cfg)
     init = initial_positions(cfg, 6, 3)
     fails = torch.full((6, 2), -1)

@@ -52,8 +52,8 @@ def label_with(guidance: Guidance, env: RunwayInspectionEnv, td: TensorDict) -> 
 
 
 def fly_round(actor, guidance: Guidance, env: RunwayInspectionEnv, beta: float,
-              generator: torch.Generator, score_failed: bool = True, should_stop=None
-              ) -> tuple[torch.Tensor, torch.Tensor, float, float] | None:
+              generator: torch.Generator, score_failed: bool = True, should_stop=None,
+              labelled: bool = True) -> tuple[torch.Tensor, torch.Tensor, float, float] | None:
     """One round: (observations [N, O], labels [N, 2], success rate of the round's
     episodes, their mean solve time s over the solved ones, inf if none). Each world
     flies one episode under the guidance (probability beta) or the actor. None when
@@ -61,7 +61,13 @@ def fly_round(actor, guidance: Guidance, env: RunwayInspectionEnv, beta: float,
 
     score_failed: False scores only the episodes in which every quad worked to the end
     (a failure-intolerant teacher is not meant to finish the others; their count varies
-    from round to round by more than the actors differ)."""
+    from round to round by more than the actors differ).
+
+    labelled: False flies the actor alone (beta must be 0) without asking the guidance
+    (the last round only scores; a rollout teacher's labels cost seconds per step); the
+    labels returned are then the actor's own commands."""
+    if not labelled and beta != 0.0:
+        raise ValueError(f"an unlabelled round flies the actor alone (beta 0), got beta={beta}")
     b, q = env.n_worlds, env.n_agents
     expert = (torch.rand(b, generator=generator) < beta).view(b, 1, 1)
     guidance.reset()
@@ -75,8 +81,8 @@ def fly_round(actor, guidance: Guidance, env: RunwayInspectionEnv, beta: float,
         for _ in range(env.cfg.max_steps):
             if should_stop is not None and should_stop():
                 return None
-            label = label_with(guidance, env, td)
             mine = actor(td.clone()).get(ACTION)
+            label = label_with(guidance, env, td) if labelled else mine
             alive = td.get(ALIVE).reshape(b, q)
             all_worked &= ~running | alive.all(-1)
             keep = running.view(b, 1) & alive
@@ -243,7 +249,7 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
         beta = 1.0 if r == 0 else 0.0 if r == rounds else max(0.0, 0.5 - 0.1 * r)
         env = RunwayInspectionEnv(env_cfg, batch_size=worlds, seed=seed + 1000 * r)
         flown = fly_round(actor, pilot, env, beta, gen, score_failed=score_failed,
-                          should_stop=stop)
+                          should_stop=stop, labelled=r < rounds)
         if flown is None:
             log.warning("DAgger stopped during round %d of %d (its flights are dropped)", r,
                         rounds)

@@ -13,12 +13,12 @@ from hydra.core.config_store import ConfigStore
 
 from runway_rl.training.schema import TrainConfig
 
-GUIDANCE_CHOICES = ("learned", "zigzag", "planner", "greedy")
+GUIDANCE_CHOICES = ("learned", "zigzag", "planner", "greedy", "rollout")
 
 
 @dataclass
 class EvaluateConfig(TrainConfig):
-    guidance: str = "learned"  # learned | zigzag | planner | greedy
+    guidance: str = "learned"  # learned | zigzag | planner | greedy | rollout
     run: str | None = None  # run directory of a trained policy (guidance=learned)
     checkpoint: str | None = None  # or a policy file / checkpoint
     failure: Any | None = None  # null | random | anyT | [agent, time_s]

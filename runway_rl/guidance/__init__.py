@@ -9,9 +9,11 @@ from runway_rl.envs.config import RunwayConfig
 from runway_rl.guidance.base import Guidance
 from runway_rl.guidance.greedy import GreedyGuidance
 from runway_rl.guidance.planner import CoveragePlanner
+from runway_rl.guidance.rollout import RolloutPlanner
 from runway_rl.guidance.zigzag import ZigzagGuidance
 
-GUIDANCES = {"zigzag": ZigzagGuidance, "planner": CoveragePlanner, "greedy": GreedyGuidance}
+GUIDANCES = {"zigzag": ZigzagGuidance, "planner": CoveragePlanner, "greedy": GreedyGuidance,
+             "rollout": RolloutPlanner}
 
 
 def make_guidance(name: str, env_cfg: RunwayConfig, **kw) -> Guidance:
@@ -26,6 +28,7 @@ __all__ = [
     "CoveragePlanner",
     "GreedyGuidance",
     "Guidance",
+    "RolloutPlanner",
     "ZigzagGuidance",
     "make_guidance",
 ]

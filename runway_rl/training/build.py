@@ -103,7 +103,10 @@ def make_replay(cfg: DictConfig, run_dir: Path, resume: bool):
 
 def demonstrator_kwargs(d) -> dict:
     """Constructor arguments of the demonstrating guidance from the ``demos`` group (the
-    planner's replanning mode, turn margin, fault tolerance, quad orders and axis hold; none for the others)."""
+    planner's replanning mode, turn margin, fault tolerance, quad orders and axis hold; the
+    rollout planner's base planner's margin, orders and axis hold; none for the others)."""
+    if d.guidance == "rollout":  # its base planner replans every step and tolerates failures
+        return {"margin": d.margin, "orders": d.orders, "axis_hold": d.axis_hold}
     if d.guidance != "planner":
         return {}
     return {"replan": d.replan, "margin": d.margin, "fault_tolerant": d.fault_tolerant,

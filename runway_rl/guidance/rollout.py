@@ -1,0 +1,169 @@
+"""Rollout planner: one step of lookahead over the receding-horizon coverage planner.
+
+A rollout policy in Bertsekas' sense: at every step, for every world, a few candidate
+commands are each flown in a copy of the world — the candidate now, then the coverage
+planner replanning every step (``replan="step"``) to the end — and the candidate that
+finishes first is sent (the planner's own command wins ties). The base planner keeps no
+state between steps, so the one-step lookahead can only be faster than it from any
+state (the cost improvement of rollout policies), and the command is still a function of
+the state: a DAgger teacher (``demos.guidance=rollout``).
+
+Candidates per world: the planner's own command, then for each working quad in turn the
+eight bang-bang directions (each axis −a_max, 0 or +a_max, not both 0) with the other
+quads on the planner's command: 1 + 8·Q copies, each flown to the end at every step (a
+few seconds per step for 256 worlds on one core, where the planner takes ~2 ms).
+
+The copies start from what the guidance knows: the positions, velocities, tiles and alive
+flags it reads, the commands it sent (the delay line; DAgger's labeller feeds it the env's)
+and the integral controller's state recovered from the last velocity change, as the
+planner's own prediction does. No failure is scheduled in the copies: the future is not
+known.
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+
+from runway_rl.envs.config import RunwayConfig
+from runway_rl.guidance.base import ALIVE, Guidance
+from runway_rl.guidance.planner import CoveragePlanner
+
+ACTION = ("agents", "action")
+POS, VEL = ("agents", "position"), ("agents", "velocity")
+
+
+def bang_bang_directions(a_max: float) -> torch.Tensor:
+    """The eight commands [8, 2] m/s² with each axis in {−a_max, 0, +a_max}, not both 0."""
+    d = [(x, y) for x in (-a_max, 0.0, a_max) for y in (-a_max, 0.0, a_max) if (x, y) != (0, 0)]
+    return torch.tensor(d)
+
+
+class RolloutPlanner(Guidance):
+    """One-step lookahead over ``CoveragePlanner(replan="step")`` (see module docstring).
+
+    Args:
+        cfg: the task.
+        margin, backoff, orders, axis_hold: the base planner's (``CoveragePlanner``).
+        compact_every: steps between droppings of the finished copies (their cost is known).
+    """
+
+    def __init__(self, cfg: RunwayConfig, margin: float = 0.3, backoff: float = 0.05,
+                 orders: str = "all", axis_hold: float = 0.0, compact_every: int = 4):
+        super().__init__(cfg)
+        if compact_every < 1:
+            raise ValueError(f"compact_every must be >= 1, got {compact_every!r}")
+        self.base_kwargs = {"margin": margin, "backoff": backoff, "replan": "step",
+                            "orders": orders, "axis_hold": axis_hold}
+        CoveragePlanner(cfg, **self.base_kwargs)  # checks the arguments now
+        self.compact_every = int(compact_every)
+        self.directions = bang_bang_directions(cfg.accel_max)
+        self._envs: dict[int, object] = {}
+        self.rollout_steps = 0  # copy-steps flown so far (a measure of the compute)
+
+    # --------------------------------------------------------------- copies
+    def _env(self, n: int):
+        from runway_rl.envs.runway_env import RunwayInspectionEnv
+
+        if n not in self._envs:
+            if len(self._envs) > 8:
+                self._envs.clear()
+            self._envs[n] = RunwayInspectionEnv(self.cfg, batch_size=n)
+        return self._envs[n]
+
+    def _copies(self, td: TensorDictBase, k: int):
+        """An env of B·k worlds, each world of td repeated k times (consecutive)."""
+        from runway_rl.envs.state import WorldState, transposed
+
+        c = self.cfg
+        pos, vel = td.get(POS), td.get(VEL)
+        b, q = pos.shape[:2]
+        env = self._env(b * k)
+        rep = lambda t: t.repeat_interleave(k, 0)
+        acc_prev = (vel - self.last_vel) / c.dt
+        tiles = (td.get("inspected") | ~self.mask).reshape(b, -1).to(pos.dtype)
+        alive = td.get(ALIVE).reshape(b, q)
+        p = rep(pos)
+        env._s = WorldState(
+            pos=p, vel=rep(vel), pos_t=transposed(p), history=rep(self.history),
+            force=rep(c.mass * acc_prev), acc_meas=rep(acc_prev), tiles=rep(tiles),
+            tiles_sum=rep(tiles.sum(1)), inspected=rep(td.get("inspected")), alive=rep(alive),
+            fail_step=torch.full((b * k, q), -1, dtype=torch.int64),
+            steps=rep(td.get("step_count").reshape(b)), failures=not bool(alive.all()))
+        return env
+
+    def _planner(self, env, history, last_vel) -> CoveragePlanner:
+        p = CoveragePlanner(self.cfg, **self.base_kwargs)
+        p._alloc(env.n_worlds, env.n_agents, env.pos)
+        p.history, p.last_vel = history.clone(), last_vel.clone()
+        return p
+
+    def finish_steps(self, td: TensorDictBase, first: torch.Tensor) -> torch.Tensor:
+        """Steps [B, K] until every tile is inspected, for each world of td and candidate
+        first command first [B, K, Q, 2] m/s², the base planner flying after it (10 ×
+        max_steps where it does not finish in the episode)."""
+        b, k, q = first.shape[:3]
+        n = b * k
+        env = self._copies(td, k)
+        last_vel, step0 = env.vel.clone(), env.steps.clone()
+        unset = 10 * self.cfg.max_steps
+        cost = torch.full((n,), unset, dtype=torch.long)
+        out = env._output(reward=None)
+        out.set(ACTION, first.reshape(n, q, 2))
+        idx = torch.arange(n)  # the copies still in env
+        planner, t = None, 0
+        while True:
+            nxt = env.step(out).get("next")
+            self.rollout_steps += idx.numel()
+            t += 1
+            new = nxt.get("terminated").reshape(-1) & (cost[idx] == unset)
+            cost[idx[new]] = env.steps[new] - step0[idx[new]]
+            flying = cost[idx] == unset
+            if not bool(flying.any()) or int(env.steps.max()) >= self.cfg.max_steps:
+                break
+            if planner is None:  # after the candidates: the base planner flies
+                planner = self._planner(env, env.history, last_vel)
+            elif t % self.compact_every == 0 and not bool(flying.all()):
+                # drop the finished copies; a fresh receding planner keeps no state but
+                # the delay line and the last velocity
+                keep = flying.nonzero().squeeze(-1)
+                hist, last = planner.history[keep], planner.last_vel[keep]
+                env, nxt, idx = self._subset(env, keep), nxt[keep], idx[keep]
+                planner = self._planner(env, hist, last)
+            out = planner(nxt)
+        return cost.view(b, k)
+
+    def _subset(self, env, keep: torch.Tensor):
+        from runway_rl.envs.state import WorldState
+
+        s = env._s
+        sub = self._env(keep.numel())
+        sub._s = WorldState(
+            pos=s.pos[keep], vel=s.vel[keep], pos_t=s.pos_t[:, :, keep], history=s.history[keep],
+            force=s.force[keep], acc_meas=s.acc_meas[keep], tiles=s.tiles[keep],
+            tiles_sum=s.tiles_sum[keep], inspected=s.inspected[keep], alive=s.alive[keep],
+            fail_step=s.fail_step[keep], steps=s.steps[keep], failures=s.failures)
+        return sub
+
+    # -------------------------------------------------------------- control
+    def control(self, td: TensorDictBase, pos, vel, path, fresh) -> torch.Tensor:
+        b, q = pos.shape[:2]
+        alive = td.get(ALIVE).reshape(b, q)
+        own = self._copies(td, 1)
+        base = self._planner(own, self.history, self.last_vel)(own._output(reward=None)
+                                                                 ).get(ACTION)  # [B, Q, 2]
+        d = self.directions.to(base)
+        cands = [base.unsqueeze(1)]
+        for i in range(q):  # quad i on each direction, the others on the planner's command
+            c = base.unsqueeze(1).repeat(1, d.shape[0], 1, 1)
+            c[:, :, i] = d
+            cands.append(c)
+        first = torch.cat(cands, dim=1)  # [B, 1 + 8Q, Q, 2]
+        # a failed quad's candidates are the planner's: the env ignores its command anyway
+        first = torch.where(alive.view(b, 1, q, 1), first, base.unsqueeze(1))
+        cost = self.finish_steps(td, first)
+        best = cost.argmin(1)  # the first minimum: the planner's own command on ties
+        return first[torch.arange(b), best]
+
+
+__all__ = ["RolloutPlanner", "bang_bang_directions"]

@@ -1,0 +1,109 @@
+"""The rollout planner: its copies fly the receding planner exactly as the env would, so
+the planner's own command costs what the planner's own flight takes; its flights are
+never slower than the receding planner's from the same start; DAgger's scoring round
+does not ask the teacher."""
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+from runway_rl.envs import RunwayInspectionEnv, preset
+from runway_rl.evaluation.harness import run_episodes
+from runway_rl.evaluation.initial_conditions import failure_steps, initial_positions
+from runway_rl.guidance import make_guidance
+from runway_rl.guidance.rollout import RolloutPlanner, bang_bang_directions
+
+ACTION = ("agents", "action")
+
+
+def _cfg(**kw):
+    return preset("indoor", tiles_long=3, tiles_wide=2, max_steps=80, **kw)
+
+
+def _flights(cfg, guidance, n=6, seed=11):
+    env = RunwayInspectionEnv(cfg, batch_size=n, seed=seed)
+    return run_episodes(env, guidance, initial_positions(cfg, n, seed),
+                        failure_steps(cfg, n, None, seed))
+
+
+def test_directions_are_the_eight_bang_bang_commands():
+    d = bang_bang_directions(2.0)
+    want = {(x, y) for x in (-2.0, 0.0, 2.0) for y in (-2.0, 0.0, 2.0) if (x, y) != (0, 0)}
+    assert d.shape == (8, 2) and {tuple(r) for r in d.tolist()} == want
+
+
+@pytest.mark.parametrize("dynamics", ["kinematics", "dynamics"])
+def test_the_planners_own_command_costs_the_planners_flight(dynamics):
+    cfg = _cfg(dynamics=dynamics)
+    base = _flights(cfg, make_guidance("planner", cfg, margin=0.3, replan="step"))
+    assert bool(base["success"].all())
+    env = RunwayInspectionEnv(cfg, batch_size=6, seed=11)
+    td = env.reset(TensorDict({"agents": TensorDict(
+        {"position": initial_positions(cfg, 6, 11)}, batch_size=(6, 1))}, batch_size=(6,)))
+    planner = make_guidance("planner", cfg, margin=0.3, replan="step")
+    first = planner(td.clone()).get(ACTION)
+    ro = RolloutPlanner(cfg, margin=0.3, compact_every=2)  # drops finished copies often
+    ro._alloc(6, 1, td.get(("agents", "position")))
+    # each world twice: the planner's command, and the same again (a second candidate)
+    steps = ro.finish_steps(td, torch.stack([first, first], dim=1))
+    want = torch.round(base["solve_time"] / cfg.dt).long()
+    assert torch.equal(steps[:, 0], want) and torch.equal(steps[:, 1], want)
+
+
+@pytest.mark.parametrize("dynamics", ["kinematics", "dynamics"])
+def test_rollout_flights_are_never_slower_than_the_receding_planners(dynamics):
+    cfg = _cfg(dynamics=dynamics)
+    base = _flights(cfg, make_guidance("planner", cfg, margin=0.3, replan="step"))
+    ro = RolloutPlanner(cfg, margin=0.3)
+    mine = _flights(cfg, ro)
+    assert bool(mine["success"].all()) and ro.rollout_steps > 0
+    # a one-step lookahead over a planner that keeps no state (deterministic worlds)
+    assert bool((mine["solve_time"] <= base["solve_time"] + 1e-9).all()), (
+        mine["solve_time"], base["solve_time"])
+    assert float(mine["solve_time"].mean()) < float(base["solve_time"].mean())
+
+
+def test_rollout_planner_checks_its_arguments():
+    cfg = _cfg()
+    with pytest.raises(ValueError, match="margin"):
+        RolloutPlanner(cfg, margin=0.7)
+    with pytest.raises(ValueError, match="compact_every"):
+        RolloutPlanner(cfg, compact_every=0)
+
+
+def test_the_scoring_round_flies_the_actor_without_the_teacher():
+    from runway_rl.d4pg import make_actor
+    from runway_rl.demos.dagger import fly_round
+
+    cfg = preset("indoor", tiles_long=2, tiles_wide=2, max_steps=30)
+    env = RunwayInspectionEnv(cfg, batch_size=4, seed=0)
+    torch.manual_seed(0)
+    actor = make_actor(env.obs_dim, env.agent_action_spec, hidden=(16, 16))
+
+    class Refuses(RolloutPlanner):
+        def control(self, *args):
+            raise AssertionError("the teacher was asked")
+
+    gen = torch.Generator().manual_seed(0)
+    obs, labels, success, _ = fly_round(actor, Refuses(cfg), env, 0.0, gen, labelled=False)
+    assert obs.shape[0] == labels.shape[0] > 0 and 0.0 <= success <= 1.0
+    with pytest.raises(AssertionError, match="asked"):
+        fly_round(actor, Refuses(cfg), env, 0.0, gen)
+    with pytest.raises(ValueError, match="beta"):
+        fly_round(actor, Refuses(cfg), env, 0.5, gen, labelled=False)
+
+
+def test_demos_rollout_builds_the_rollout_teacher():
+    from runway_rl.experiments import compose_config
+    from runway_rl.training.build import demonstrator_kwargs
+    from runway_rl.training.validate import validate_config
+
+    cfg = compose_config(["demos=planner_dagger", "demos.guidance=rollout",
+                          "demos.margin=0.2", "demos.orders=position"])
+    env_cfg = validate_config(cfg)
+    kw = demonstrator_kwargs(cfg.demos)
+    assert kw == {"margin": 0.2, "orders": "position", "axis_hold": 0.0}
+    g = make_guidance("rollout", env_cfg, **kw)
+    assert isinstance(g, RolloutPlanner) and g.base_kwargs["replan"] == "step"
+    assert g.base_kwargs["margin"] == 0.2 and g.base_kwargs["orders"] == "position"
+
