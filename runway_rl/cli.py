@@ -70,7 +70,7 @@ def config_error_message(err: BaseException) -> str | None:
 # the project's own configuration errors, (module, class): looked up in sys.modules, so that
 # classifying an error never imports torch (an instance implies that its module is loaded)
 _PROJECT_ERRORS = (("runway_rl.training.config_error", "ConfigError"),
-                   ("runway_rl.training.checkpoint", "CheckpointError"),
+                   ("runway_rl.training.checkpoint_marker", "CheckpointError"),
                    ("runway_rl.training.devices", "DeviceUnavailable"))
 
 

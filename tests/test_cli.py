@@ -106,11 +106,22 @@ def test_project_errors_are_classified_without_importing_their_modules():
     ("runway_rl.evaluate", ["guidance=planner", "modes=[fast]"],
      "error: modes must be a list of "),
     ("runway_rl.evaluate", ["guidance=learned"], "error: guidance=learned needs run="),
+    ("runway_rl.train", ["algo.gamma=2"], "error: algo.gamma must lie in (0, 1] (got 2.0)"),
+    ("runway_rl.train", ["demos.margin=0.7"], "error: demos.margin must lie in [0, 0.5)"),
+    ("runway_rl.train", ["demos.guidance=spiral"], "error: demos.guidance must be null or "),
+    ("runway_rl.train", ["algo.activation=foo"], "error: algo.activation must be one of "),
+    ("runway_rl.train", ["replay.storage=disk"], "error: replay.storage must be one of "),
+    ("runway_rl.train", ["eval.failure=[5,1]"], "error: eval.failure must be null, "),
+    ("runway_rl.train", ["algo.v_min=1000"], "error: algo.v_max: v_min must be < v_max"),
+    ("runway_rl.train", ["collector.envs_per_worker=0"],
+     "error: collector.envs_per_worker must be >= 1"),
+    ("runway_rl.train", ["env.dt=-1"], "error: env.dt must be "),
+    ("runway_rl.train", ["resume=/nonexistent"], "error: resume=/nonexistent: not a run "),
 ])
 def test_a_bad_key_is_reported_before_torch_is_imported(tmp_path, module, args, line):
-    """Composition errors (unknown key, wrong type, unknown option) and evaluate's own key
-    checks need neither torch nor TorchRL: the CLI reports them without importing either
-    (~1 s instead of ~8 s)."""
+    """Composition errors (unknown key, wrong type, unknown option), values out of range,
+    a resume= that is no run, and evaluate's own key checks need neither torch nor TorchRL:
+    the CLI reports them without importing either (~1 s instead of ~8 s)."""
     code = ("import runpy, sys\n"
             f"sys.argv = [{module!r}, *{args!r}, 'hydra.run.dir={tmp_path}']\n"
             "try:\n    runpy.run_module(sys.argv[0], run_name='__main__')\n"

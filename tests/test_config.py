@@ -167,3 +167,19 @@ def test_dagger_uses_the_cores_of_the_waiting_workers():
     # Ray workers compute elsewhere; an explicit count is taken as given
     assert dagger_threads(_compose("collector.workers=3", "collector.backend=ray")) == 1
     assert dagger_threads(_compose("collector.workers=3", "demos.dagger_threads=1")) == 1
+
+
+def test_the_config_checks_choices_are_the_owning_modules():
+    """``training/choices.py`` lists, without importing them, the names that the modules
+    define: activations, replay storages, guidances, the planner's modes and orders."""
+    from runway_rl.d4pg.networks import ACTIVATIONS
+    from runway_rl.d4pg.replay import STORAGES
+    from runway_rl.guidance import GUIDANCES, CoveragePlanner
+    from runway_rl.guidance.partition import ORDERS
+    from runway_rl.training import choices
+
+    assert set(choices.ACTIVATIONS) == set(ACTIVATIONS)
+    assert tuple(choices.STORAGES) == tuple(STORAGES)
+    assert set(choices.GUIDANCES) == set(GUIDANCES)
+    assert tuple(choices.PLANNER_REPLAN) == tuple(CoveragePlanner.REPLAN)
+    assert tuple(choices.PLANNER_ORDERS) == tuple(ORDERS)

@@ -420,7 +420,8 @@ def test_dagger_keeps_the_fastest_of_the_most_successful_actors(monkeypatch):
     scores = iter([(1.0, 9.0)] * 5 + [(1.0, 4.0), (0.99, 3.0), (1.0, 3.5)])
     seen = []
 
-    def fake_round(actor_, pilot, env_, beta, gen, score_failed=True, should_stop=None):
+    def fake_round(actor_, pilot, env_, beta, gen, score_failed=True, should_stop=None,
+                   labelled=True):
         seen.append(first.detach().clone())  # the weights this round's flights score
         success, solve_s = next(scores)
         return torch.randn(4, env.obs_dim), torch.zeros(4, 2), success, solve_s

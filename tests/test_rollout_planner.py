@@ -95,8 +95,8 @@ def test_the_scoring_round_flies_the_actor_without_the_teacher():
 
 def test_demos_rollout_builds_the_rollout_teacher():
     from runway_rl.experiments import compose_config
-    from runway_rl.training.build import demonstrator_kwargs
-    from runway_rl.training.validate import validate_config
+    from runway_rl.training.build import demonstrator_kwargs, warm_teacher_kwargs
+    from runway_rl.training.validate import ConfigError, validate_config
 
     cfg = compose_config(["demos=planner_dagger", "demos.guidance=rollout",
                           "demos.margin=0.2", "demos.orders=position"])
@@ -106,4 +106,55 @@ def test_demos_rollout_builds_the_rollout_teacher():
     g = make_guidance("rollout", env_cfg, **kw)
     assert isinstance(g, RolloutPlanner) and g.base_kwargs["replan"] == "step"
     assert g.base_kwargs["margin"] == 0.2 and g.base_kwargs["orders"] == "position"
+    group = compose_config(["demos=rollout_dagger"]).demos  # the recipe's group
+    validate_config(compose_config(["demos=rollout_dagger"]))
+    assert (group.guidance, group.dagger_rounds, group.dagger_warm_rounds) == ("rollout", 18, 12)
+    assert warm_teacher_kwargs(group)["replan"] == "step"
+    with pytest.raises(ConfigError, match=r"demos.dagger_warm_rounds must lie in \[0, "):
+        validate_config(compose_config(["demos=rollout_dagger", "demos.dagger_warm_rounds=19"]))
 
+
+
+def _warm_dagger(state_dir=None, after_fit=None, seed=0):
+    from runway_rl.d4pg import make_actor
+    from runway_rl.demos.dagger import dagger_pretrain
+
+    cfg = preset("indoor", tiles_long=2, tiles_wide=2, max_steps=30)
+    env = RunwayInspectionEnv(cfg, batch_size=1)
+    torch.manual_seed(seed)
+    actor = make_actor(env.obs_dim, env.agent_action_spec, hidden=(32, 32))
+    hist = dagger_pretrain(actor, cfg, "planner", rounds=4, worlds=8, fit_steps=5,
+                           batch_size=32, seed=0, replan="step", warm_rounds=2,
+                           warm_guidance="greedy", state_dir=state_dir, after_fit=after_fit)
+    return [p.detach().clone() for p in actor.parameters()], hist
+
+
+def test_warm_rounds_teach_first_and_the_dataset_starts_anew_with_the_teacher(tmp_path):
+    weights, hist = _warm_dagger()
+    assert [h["beta"] for h in hist] == pytest.approx([1.0, 0.4, 1.0, 0.4, 0.0])
+    data = [h.get("data") for h in hist]
+    assert data[1] > data[0] and data[2] < data[1] and data[3] > data[2]  # anew at round 2
+
+    class Killed(Exception):
+        pass
+
+    def kill_after_round_2(r):
+        if r == 2:
+            raise Killed
+
+    with pytest.raises(Killed):  # stopped after the teacher's first round was saved
+        _warm_dagger(state_dir=tmp_path, after_fit=kill_after_round_2)
+    resumed, hist2 = _warm_dagger(state_dir=tmp_path, seed=7)  # only its pairs come back
+    assert [h.get("data") for h in hist2] == data
+    assert all(torch.equal(a, b) for a, b in zip(weights, resumed, strict=True))
+
+
+def test_warm_rounds_need_a_teacher_and_fit_in_the_rounds():
+    from runway_rl.demos.dagger import dagger_pretrain
+
+    cfg = preset("indoor", tiles_long=2, tiles_wide=2, max_steps=30)
+    with pytest.raises(ValueError, match="warm_rounds"):
+        dagger_pretrain(None, cfg, "planner", rounds=2, worlds=1, fit_steps=1, warm_rounds=3,
+                        warm_guidance="greedy")
+    with pytest.raises(ValueError, match="warm_guidance"):
+        dagger_pretrain(None, cfg, "planner", rounds=2, worlds=1, fit_steps=1, warm_rounds=1)

@@ -1,17 +1,46 @@
 """D4PG (Barth-Maron et al. 2018) built from TorchRL parts, for multi-agent envs whose
-agents share one actor and one distributional critic (keys under "agents")."""
+agents share one actor and one distributional critic (keys under "agents").
 
-from runway_rl.d4pg.exploration import GaussianExploration
-from runway_rl.d4pg.learner import D4PGLearner
-from runway_rl.d4pg.loss import D4PGLoss
-from runway_rl.d4pg.networks import ActionJoinCritic, make_actor, make_critic
-from runway_rl.d4pg.projection import project_categorical, support_bounds
-from runway_rl.d4pg.replay import annealed_beta, make_replay_buffer, set_beta
-from runway_rl.d4pg.soft_update import ForeachSoftUpdate
-from runway_rl.d4pg.transitions import TransitionBuilder
+The names below load on first use (PEP 562), as ``runway_rl.envs``'s do: a config check
+that reads ``d4pg.support`` needs no torch.
+"""
+
+_LAZY = {
+    "GaussianExploration": "runway_rl.d4pg.exploration",
+    "D4PGLearner": "runway_rl.d4pg.learner",
+    "D4PGLoss": "runway_rl.d4pg.loss",
+    "ActionJoinCritic": "runway_rl.d4pg.networks",
+    "make_actor": "runway_rl.d4pg.networks",
+    "make_critic": "runway_rl.d4pg.networks",
+    "project_categorical": "runway_rl.d4pg.projection",
+    "support_bounds": "runway_rl.d4pg.support",
+    "annealed_beta": "runway_rl.d4pg.replay",
+    "make_replay_buffer": "runway_rl.d4pg.replay",
+    "set_beta": "runway_rl.d4pg.replay",
+    "ForeachSoftUpdate": "runway_rl.d4pg.soft_update",
+    "TransitionBuilder": "runway_rl.d4pg.transitions",
+}
 
 __all__ = [
-    "ActionJoinCritic", "D4PGLearner", "D4PGLoss", "ForeachSoftUpdate", "GaussianExploration", "TransitionBuilder",
-    "annealed_beta", "make_actor", "make_critic", "make_replay_buffer", "project_categorical",
-    "set_beta", "support_bounds",
+    "ActionJoinCritic",
+    "D4PGLearner",
+    "D4PGLoss",
+    "ForeachSoftUpdate",
+    "GaussianExploration",
+    "TransitionBuilder",
+    "annealed_beta",
+    "make_actor",
+    "make_critic",
+    "make_replay_buffer",
+    "project_categorical",
+    "set_beta",
+    "support_bounds",
 ]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

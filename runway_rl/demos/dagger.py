@@ -174,7 +174,8 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
                     worlds: int, fit_steps: int, batch_size: int = 512, lr: float = 1e-3,
                     seed: int = 0, bf16: str = "auto", fit_threads: int | None = None,
                     should_stop=None, state_dir: str | Path | None = None,
-                    after_fit=None, **guidance_kwargs) -> list[dict]:
+                    after_fit=None, warm_rounds: int = 0, warm_guidance: str | None = None,
+                    warm_kwargs: dict | None = None, **guidance_kwargs) -> list[dict]:
     """Run ``rounds`` DAgger rounds on ``actor`` (trained in place); returns one dict
     per round (round, beta, data, loss, success of the round's flights, seconds).
 
@@ -190,6 +191,13 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
     that finds a saved state with the same settings continues after its last round, to
     the same actor as an uninterrupted run. None: nothing is saved.
 
+    warm_rounds: the first of the ``rounds`` are taught by ``warm_guidance`` (its
+    ``warm_kwargs``) instead, e.g. the planner before the rollout planner, whose labels cost
+    seconds per step: an actor that already flies the task well visits ~60 states per world
+    where a fresh one flies 300-step failures. The dataset starts anew with the first round
+    of ``guidance`` (two teachers' labels of the same state differ), and the rounds' beta
+    schedule starts again there; the actor keeps its weights.
+
     bf16: "on" fits under ``torch.autocast`` to bfloat16 (weights stay float32), "off"
     in float32, "auto" on when the CPU has native bf16 (~3x faster fits on an AMX Xeon).
 
@@ -202,6 +210,9 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
     if bf16 not in ("auto", "on", "off"):
         raise ValueError(f"bf16 must be 'auto', 'on' or 'off' (got {bf16!r})")
     use_bf16 = bf16 == "on" or (bf16 == "auto" and cpu_has_bf16())
+    if not 0 <= warm_rounds <= rounds or (warm_rounds and warm_guidance is None):
+        raise ValueError(f"warm_rounds must lie in [0, rounds={rounds}] and need a warm_guidance "
+                         f"(got {warm_rounds}, {warm_guidance!r})")
     if rounds < 0 or worlds < 1 or fit_steps < 1 or batch_size < 1 or not lr > 0:
         raise ValueError(f"DAgger needs rounds >= 0, worlds, fit_steps, batch_size >= 1 and "
                          f"lr > 0 (got {rounds}, {worlds}, {fit_steps}, {batch_size}, {lr})")
@@ -214,7 +225,8 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(optim, T_max=max(1, rounds * fit_steps),
                                                        eta_min=0.1 * lr)
     gen = torch.Generator().manual_seed(seed)
-    pilot = make_guidance(guidance, env_cfg, **guidance_kwargs)
+    teacher = make_guidance(guidance, env_cfg, **guidance_kwargs)
+    warm = None if not warm_rounds else make_guidance(warm_guidance, env_cfg, **(warm_kwargs or {}))
     # a failure-intolerant teacher's flights count only where every quad worked
     score_failed = bool(guidance_kwargs.get("fault_tolerant", True))
     data = RoundPairs(torch.bfloat16 if use_bf16 else torch.float32)
@@ -228,7 +240,9 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
     store = None if state_dir is None else DaggerState(state_dir, {
         "rounds": rounds, "worlds": worlds, "fit_steps": fit_steps, "batch_size": batch_size,
         "lr": lr, "seed": seed, "bf16": use_bf16, "guidance": guidance,
-        "guidance_kwargs": repr(sorted(guidance_kwargs.items())), "task": repr(env_cfg)})
+        "guidance_kwargs": repr(sorted(guidance_kwargs.items())), "task": repr(env_cfg),
+        **({"warm": [warm_rounds, warm_guidance, repr(sorted((warm_kwargs or {}).items()))]}
+           if warm_rounds else {})})
     saved = None if store is None else store.load()
     if saved is not None:
         mlp.load_state_dict(saved["mlp"])
@@ -236,8 +250,9 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
         sched.load_state_dict(saved["sched"])
         gen.set_state(saved["gen"])
         best, history = saved["best"], saved["history"]
-        for o, a in saved.pop("pairs"):
-            data.add(o, a)
+        for r_saved, (o, a) in enumerate(saved.pop("pairs")):
+            if r_saved >= warm_rounds or saved["round"] < warm_rounds:  # the current teacher's
+                data.add(o, a)
         start, t0 = saved["round"] + 1, t0 - saved["elapsed"]
         log.info("DAgger resumes after round %d of %d (%d pairs, from %s)", saved["round"],
                  rounds, len(data), store.dir)
@@ -246,7 +261,13 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
         if stop():
             log.warning("DAgger stopped before round %d of %d", r, rounds)
             break
-        beta = 1.0 if r == 0 else 0.0 if r == rounds else max(0.0, 0.5 - 0.1 * r)
+        j = r if r < warm_rounds else r - warm_rounds  # rounds since the teacher's first
+        beta = 1.0 if j == 0 else 0.0 if r == rounds else max(0.0, 0.5 - 0.1 * j)
+        if warm_rounds and r == warm_rounds:
+            data = RoundPairs(data.obs_dtype)  # a new teacher: its labels only
+            log.info("DAgger round %d: %s teaches from here (the dataset starts anew)", r,
+                     guidance)
+        pilot = warm if r < warm_rounds else teacher
         env = RunwayInspectionEnv(env_cfg, batch_size=worlds, seed=seed + 1000 * r)
         flown = fly_round(actor, pilot, env, beta, gen, score_failed=score_failed,
                           should_stop=stop, labelled=r < rounds)

@@ -113,6 +113,13 @@ def demonstrator_kwargs(d) -> dict:
             "orders": d.orders, "axis_hold": d.axis_hold}
 
 
+def warm_teacher_kwargs(d) -> dict:
+    """DAgger's warm-up teacher (``demos.dagger_warm_rounds``): the receding planner with the
+    ``demos`` group's margin, fault tolerance, quad orders and axis hold."""
+    return {"replan": "step", "margin": d.margin, "fault_tolerant": d.fault_tolerant,
+            "orders": d.orders, "axis_hold": d.axis_hold}
+
+
 def dagger_threads(cfg: DictConfig) -> int:
     """Torch threads of the DAgger fits: ``demos.dagger_threads``, or with 0 the cores
     the run computes on anyway, ``trainer.learner_threads`` + local workers × their

@@ -20,11 +20,12 @@ from typing import Any
 import numpy as np
 import torch
 
-MARKER = "COMPLETE"
-
-
-class CheckpointError(RuntimeError):
-    """A checkpoint is missing or unreadable (nothing was overwritten)."""
+from runway_rl.training.checkpoint_marker import (  # noqa: F401  (also imported from here)
+    MARKER,
+    CheckpointError,
+    find_checkpoint,
+    load_counters,
+)
 
 
 def rng_state() -> dict:
@@ -62,33 +63,6 @@ def save_checkpoint(run_dir: str | Path, state: dict[str, Any], replay=None,
     if previous.exists():
         shutil.rmtree(previous)
     return latest
-
-
-def find_checkpoint(path: str | Path) -> Path:
-    """The newest complete checkpoint dir for a run dir or a checkpoint dir."""
-    path = Path(path)
-    if not path.exists():
-        raise CheckpointError(f"no such run or checkpoint: {path}")
-    if (path / MARKER).exists():
-        return path
-    for name in ("latest", "previous"):
-        cand = path / "checkpoints" / name
-        if (cand / MARKER).exists():
-            return cand
-    raise CheckpointError(f"no complete checkpoint under {path} "
-                          f"(expected {path}/checkpoints/latest/{MARKER})")
-
-
-def load_counters(path: str | Path) -> dict[str, Any]:
-    """The counters of the newest complete checkpoint, read from its marker (cheap: the
-    state and replay are not loaded); {} when the marker holds none."""
-    import ast
-
-    try:
-        found = ast.literal_eval((find_checkpoint(path) / MARKER).read_text())
-    except (ValueError, SyntaxError):
-        return {}
-    return found if isinstance(found, dict) else {}
 
 
 def load_checkpoint(path: str | Path, replay=None, demos=None) -> dict[str, Any]:

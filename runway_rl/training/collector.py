@@ -20,8 +20,7 @@ import torch
 from torchrl.collectors import MultiAsyncCollector, MultiSyncCollector
 
 from runway_rl.envs import RunwayConfig, RunwayInspectionEnv
-
-BACKENDS = ("local", "ray")
+from runway_rl.training.collector_settings import BACKENDS, check_collector  # noqa: F401
 
 
 def default_workers() -> int:
@@ -84,23 +83,6 @@ def push_weights(collector, timeout_s: float = WEIGHT_PUSH_TIMEOUT_S,
                                     f"{timeout_s:g} s (a worker is stuck)")
     if errors:
         raise errors[0]
-
-
-def check_collector(backend: str, workers: int, envs_per_worker: int, frames_per_batch: int,
-                    threads_per_worker: int = 1) -> None:
-    """ValueError naming the ``collector.*`` key of a bad collector setting (workers
-    already resolved, or -1 for cores − 1)."""
-    def need(ok: bool, key: str, what: str, value) -> None:
-        if not ok:
-            raise ValueError(f"collector.{key} {what} (got {value!r})")
-
-    need(backend in BACKENDS, "backend", f"must be one of {BACKENDS}", backend)
-    need(workers == -1 or workers >= 1, "workers", "must be -1 (auto) or >= 1", workers)
-    need(envs_per_worker >= 1, "envs_per_worker", "must be >= 1", envs_per_worker)
-    need(frames_per_batch >= envs_per_worker and frames_per_batch % envs_per_worker == 0,
-         "frames_per_batch", f"must be a positive multiple of envs_per_worker "
-         f"({envs_per_worker})", frames_per_batch)
-    need(threads_per_worker >= 1, "threads_per_worker", "must be >= 1", threads_per_worker)
 
 
 def make_env(env_cfg: dict, batch_size: int, seed: int | None = None,

@@ -32,6 +32,7 @@ from runway_rl.training.build import (
     dagger_threads,
     demonstrator_kwargs,
     demos_env_config,
+    warm_teacher_kwargs,
 )
 from runway_rl.training.collector import (
     dead_workers,
@@ -300,7 +301,9 @@ def pretrain(run: Run, stop: GracefulStop, bar, logger: RunLogger) -> bool:
             worlds=d.dagger_worlds, fit_steps=d.dagger_fit_steps, batch_size=d.dagger_batch,
             lr=d.dagger_lr, bf16=d.dagger_bf16, fit_threads=dagger_threads(run.cfg),
             should_stop=lambda: bool(stop.requested), seed=d.seed + run.cfg.seed + 1,
-            state_dir=dagger_dir(run.run_dir), after_fit=after_fit, **kwargs)
+            state_dir=dagger_dir(run.run_dir), after_fit=after_fit,
+            warm_rounds=d.dagger_warm_rounds, warm_guidance="planner" if d.dagger_warm_rounds else None,
+            warm_kwargs=warm_teacher_kwargs(d), **kwargs)
         run.learner.target_updater.hard_update()  # the target actor starts from the result
     n = d.pretrain_updates if run.demos is not None else 0
     while c["updates"] < n and not stop.requested:

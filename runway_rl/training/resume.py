@@ -18,7 +18,7 @@ from pathlib import Path
 import yaml
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from runway_rl.training.checkpoint import CheckpointError, find_checkpoint, load_counters
+from runway_rl.training.checkpoint_marker import CheckpointError, find_checkpoint, load_counters
 
 CONFIG_FILE = "config.yaml"
 RESUMES_FILE = "resumes.yaml"

@@ -76,6 +76,7 @@ class DemosConfig:
     q_filter: bool = True  # clone only where Q(s, a_demo) > Q(s, mu(s))
     pretrain_updates: int = 0  # updates on demonstrations alone before collection starts
     dagger_rounds: int = 0  # DAgger pre-training rounds of the actor (demos/dagger.py)
+    dagger_warm_rounds: int = 0  # of dagger_rounds, the first taught by the planner (replan=step)
     dagger_worlds: int = 256  # worlds flown per round
     dagger_fit_steps: int = 2000  # supervised steps per round
     dagger_batch: int = 512

@@ -3,7 +3,8 @@
 Hydra's typed schema already rejects unknown keys and wrong types (``key=value``); a
 ``+key=value`` override adds its key past the schema, so ``validate_config`` rejects keys the
 schema lacks first. Then values out of range. Every error is a ``ConfigError`` (a
-ValueError) naming the key.
+ValueError) naming the key. Nothing here imports torch or TorchRL: the names to choose among
+come from ``choices.py``, so a bad value is reported in ~1 s.
 """
 
 from __future__ import annotations
@@ -13,11 +14,17 @@ import typing
 
 from omegaconf import DictConfig, OmegaConf
 
-from runway_rl.d4pg.networks import ACTIVATIONS
-from runway_rl.d4pg.replay import STORAGES
-from runway_rl.envs import RunwayConfig
-from runway_rl.envs.worlds import parse_failure
-from runway_rl.training.collector import check_collector
+from runway_rl.d4pg.support import support_bounds as _support
+from runway_rl.envs.config import RunwayConfig
+from runway_rl.envs.failure_spec import parse_failure
+from runway_rl.training.choices import (
+    ACTIVATIONS,
+    GUIDANCES,
+    PLANNER_ORDERS,
+    PLANNER_REPLAN,
+    STORAGES,
+)
+from runway_rl.training.collector_settings import check_collector
 from runway_rl.training.config_error import ConfigError  # also imported from here
 
 
@@ -143,18 +150,16 @@ def validate_config(cfg: DictConfig) -> RunwayConfig:
 
 def validate_demos(cfg: DictConfig) -> None:
     """Checks of the ``demos`` group (only when a demonstrator is set)."""
-    from runway_rl.guidance import GUIDANCES, CoveragePlanner
-    from runway_rl.guidance.partition import ORDERS
-
     d = cfg.demos
     if d.guidance is None:
         return
     _need(d.guidance in GUIDANCES, "demos.guidance", f"must be null or one of "
           f"{sorted(GUIDANCES)}", d.guidance)
-    _need(d.replan in CoveragePlanner.REPLAN, "demos.replan",
-          f"must be one of {list(CoveragePlanner.REPLAN)}", d.replan)
+    _need(d.replan in PLANNER_REPLAN, "demos.replan", f"must be one of {list(PLANNER_REPLAN)}",
+          d.replan)
     _need(0.0 <= d.margin < 0.5, "demos.margin", "must lie in [0, 0.5)", d.margin)
-    _need(d.orders in ORDERS, "demos.orders", f"must be one of {list(ORDERS)}", d.orders)
+    _need(d.orders in PLANNER_ORDERS, "demos.orders", f"must be one of {list(PLANNER_ORDERS)}",
+          d.orders)
     _need(d.axis_hold >= 0, "demos.axis_hold", "must be >= 0 (s)", d.axis_hold)
     _need(d.failure_prob is None or 0.0 <= d.failure_prob <= 1.0, "demos.failure_prob",
           "must be null (as in training) or lie in [0, 1]", d.failure_prob)
@@ -174,6 +179,8 @@ def validate_demos(cfg: DictConfig) -> None:
     for key in ("dagger_worlds", "dagger_fit_steps", "dagger_batch"):
         _need(d[key] >= 1, f"demos.{key}", "must be >= 1", d[key])
     _need(d.dagger_lr > 0, "demos.dagger_lr", "must be > 0", d.dagger_lr)
+    _need(0 <= d.dagger_warm_rounds <= d.dagger_rounds, "demos.dagger_warm_rounds",
+          f"must lie in [0, demos.dagger_rounds = {d.dagger_rounds}]", d.dagger_warm_rounds)
     _need(d.dagger_bf16 in ("auto", "on", "off"), "demos.dagger_bf16",
           "must be auto, on or off", d.dagger_bf16)
 
@@ -181,11 +188,9 @@ def validate_demos(cfg: DictConfig) -> None:
 def support_bounds(cfg: DictConfig, env: RunwayConfig) -> tuple[float, float]:
     """Critic support [v_min, v_max] of ``cfg.algo`` (d4pg.support_bounds: default
     [−v_margin, number of tiles]); a bad value is a ConfigError naming algo.v_*."""
-    from runway_rl.d4pg.projection import support_bounds as bounds
-
     a = cfg.algo
     try:
-        return bounds(env.n_tiles, float(a.v_margin),
+        return _support(env.n_tiles, float(a.v_margin),
                       None if a.v_min is None else float(a.v_min),
                       None if a.v_max is None else float(a.v_max))
     except ValueError as err:
