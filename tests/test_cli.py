@@ -159,3 +159,16 @@ def test_output_dirs_are_named_after_the_runs_task(tmp_path):
         cfg = compose("evaluate", overrides=["+experiment=outdoor1q", "guidance=planner"],
                       return_hydra_config=True)
         assert str(cfg.hydra.run.dir).startswith("outputs/eval/outdoor1q/planner/")
+
+
+@pytest.mark.parametrize("package", ["runway_rl.envs", "runway_rl.evaluation", "runway_rl.d4pg"])
+def test_lazy_package_names_resolve(package):
+    """Every name a lazy package exports loads its module on first read; another name is an
+    AttributeError naming the package."""
+    import importlib
+
+    mod = importlib.import_module(package)
+    for name in mod.__all__:
+        assert getattr(mod, name) is not None, name
+    with pytest.raises(AttributeError, match=f"module '{package}' has no attribute 'nope'"):
+        mod.nope  # noqa: B018

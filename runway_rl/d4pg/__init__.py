@@ -5,6 +5,8 @@ The names below load on first use (PEP 562), as ``runway_rl.envs``'s do: a confi
 that reads ``d4pg.support`` needs no torch.
 """
 
+from runway_rl.lazy_names import lazy_names
+
 _LAZY = {
     "GaussianExploration": "runway_rl.d4pg.exploration",
     "D4PGLearner": "runway_rl.d4pg.learner",
@@ -37,10 +39,4 @@ __all__ = [
     "support_bounds",
 ]
 
-
-def __getattr__(name: str):
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_names(__name__, _LAZY)

@@ -5,16 +5,11 @@ torch or TorchRL, so a CLI composes and checks its configuration in ~1 s before 
 """
 
 from runway_rl.envs.config import RunwayConfig, preset
+from runway_rl.lazy_names import lazy_names
 
 __all__ = ["RunwayConfig", "RunwayInspectionEnv", "preset"]
 
 
 _LAZY = {"RunwayInspectionEnv": "runway_rl.envs.runway_env"}
 
-
-def __getattr__(name: str):
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_names(__name__, _LAZY)

@@ -68,6 +68,17 @@ class WorldState:
         self.steps = self.steps * ~mask
         self.failures = bool((self.fail_step >= 0).any() or not self.alive.all())
 
+    def rows(self, index: torch.Tensor) -> WorldState:
+        """The worlds at index [N] (int64; repeats allowed), each entry a new tensor: e.g.
+        copies of some worlds to fly ahead from (``guidance/rollout.py``)."""
+        return WorldState(
+            pos=self.pos[index], vel=self.vel[index], pos_t=self.pos_t[:, :, index],
+            history=self.history[index], force=self.force[index],
+            acc_meas=self.acc_meas[index], tiles=self.tiles[index],
+            tiles_sum=self.tiles_sum[index], inspected=self.inspected[index],
+            alive=self.alive[index], fail_step=self.fail_step[index], steps=self.steps[index],
+            failures=self.failures)
+
 
 def transposed(x: torch.Tensor) -> torch.Tensor:
     """[B, Q, 2] -> a contiguous copy [2, Q, B] (never a view, even for B = Q = 1)."""

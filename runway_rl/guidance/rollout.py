@@ -55,7 +55,7 @@ class RolloutPlanner(Guidance):
             raise ValueError(f"compact_every must be >= 1, got {compact_every!r}")
         self.base_kwargs = {"margin": margin, "backoff": backoff, "replan": "step",
                             "orders": orders, "axis_hold": axis_hold}
-        CoveragePlanner(cfg, **self.base_kwargs)  # checks the arguments now
+        self.base = CoveragePlanner(cfg, **self.base_kwargs)  # (checks the arguments)
         self.compact_every = int(compact_every)
         self.directions = bang_bang_directions(cfg.accel_max)
         self._envs: dict[int, object] = {}
@@ -78,25 +78,25 @@ class RolloutPlanner(Guidance):
         c = self.cfg
         pos, vel = td.get(POS), td.get(VEL)
         b, q = pos.shape[:2]
-        env = self._env(b * k)
-        rep = lambda t: t.repeat_interleave(k, 0)
         acc_prev = (vel - self.last_vel) / c.dt
         tiles = (td.get("inspected") | ~self.mask).reshape(b, -1).to(pos.dtype)
         alive = td.get(ALIVE).reshape(b, q)
-        p = rep(pos)
-        env._s = WorldState(
-            pos=p, vel=rep(vel), pos_t=transposed(p), history=rep(self.history),
-            force=rep(c.mass * acc_prev), acc_meas=rep(acc_prev), tiles=rep(tiles),
-            tiles_sum=rep(tiles.sum(1)), inspected=rep(td.get("inspected")), alive=rep(alive),
-            fail_step=torch.full((b * k, q), -1, dtype=torch.int64),
-            steps=rep(td.get("step_count").reshape(b)), failures=not bool(alive.all()))
+        known = WorldState(
+            pos=pos, vel=vel, pos_t=transposed(pos), history=self.history,
+            force=c.mass * acc_prev, acc_meas=acc_prev, tiles=tiles, tiles_sum=tiles.sum(1),
+            inspected=td.get("inspected"), alive=alive,
+            fail_step=torch.full((b, q), -1, dtype=torch.int64),
+            steps=td.get("step_count").reshape(b), failures=not bool(alive.all()))
+        env = self._env(b * k)
+        env._s = known.rows(torch.arange(b).repeat_interleave(k))
         return env
 
-    def _planner(self, env, history, last_vel) -> CoveragePlanner:
-        p = CoveragePlanner(self.cfg, **self.base_kwargs)
-        p._alloc(env.n_worlds, env.n_agents, env.pos)
-        p.history, p.last_vel = history.clone(), last_vel.clone()
-        return p
+    def _base(self, env, history, last_vel) -> CoveragePlanner:
+        """The base planner, its state set for env's worlds (it keeps none between steps
+        but the delay line and the last velocity)."""
+        self.base._alloc(env.n_worlds, env.n_agents, env.pos)
+        self.base.history, self.base.last_vel = history.clone(), last_vel.clone()
+        return self.base
 
     def finish_steps(self, td: TensorDictBase, first: torch.Tensor) -> torch.Tensor:
         """Steps [B, K] until every tile is inspected, for each world of td and candidate
@@ -122,43 +122,31 @@ class RolloutPlanner(Guidance):
             if not bool(flying.any()) or int(env.steps.max()) >= self.cfg.max_steps:
                 break
             if planner is None:  # after the candidates: the base planner flies
-                planner = self._planner(env, env.history, last_vel)
+                planner = self._base(env, env.history, last_vel)
             elif t % self.compact_every == 0 and not bool(flying.all()):
                 # drop the finished copies; a fresh receding planner keeps no state but
                 # the delay line and the last velocity
                 keep = flying.nonzero().squeeze(-1)
                 hist, last = planner.history[keep], planner.last_vel[keep]
-                env, nxt, idx = self._subset(env, keep), nxt[keep], idx[keep]
-                planner = self._planner(env, hist, last)
+                sub = self._env(keep.numel())
+                sub._s = env._s.rows(keep)
+                env, nxt, idx = sub, nxt[keep], idx[keep]
+                planner = self._base(env, hist, last)
             out = planner(nxt)
         return cost.view(b, k)
-
-    def _subset(self, env, keep: torch.Tensor):
-        from runway_rl.envs.state import WorldState
-
-        s = env._s
-        sub = self._env(keep.numel())
-        sub._s = WorldState(
-            pos=s.pos[keep], vel=s.vel[keep], pos_t=s.pos_t[:, :, keep], history=s.history[keep],
-            force=s.force[keep], acc_meas=s.acc_meas[keep], tiles=s.tiles[keep],
-            tiles_sum=s.tiles_sum[keep], inspected=s.inspected[keep], alive=s.alive[keep],
-            fail_step=s.fail_step[keep], steps=s.steps[keep], failures=s.failures)
-        return sub
 
     # -------------------------------------------------------------- control
     def control(self, td: TensorDictBase, pos, vel, path, fresh) -> torch.Tensor:
         b, q = pos.shape[:2]
         alive = td.get(ALIVE).reshape(b, q)
         own = self._copies(td, 1)
-        base = self._planner(own, self.history, self.last_vel)(own._output(reward=None)
-                                                                 ).get(ACTION)  # [B, Q, 2]
-        d = self.directions.to(base)
-        cands = [base.unsqueeze(1)]
-        for i in range(q):  # quad i on each direction, the others on the planner's command
-            c = base.unsqueeze(1).repeat(1, d.shape[0], 1, 1)
-            c[:, :, i] = d
-            cands.append(c)
-        first = torch.cat(cands, dim=1)  # [B, 1 + 8Q, Q, 2]
+        base = self._base(own, self.history, self.last_vel)(own._output(reward=None)
+                                                            ).get(ACTION)  # [B, Q, 2]
+        # quad i on each of the 8 directions, the others on the planner's command
+        varied = torch.eye(q, dtype=torch.bool).view(1, q, 1, q, 1)  # [1, i, 1, Q, 1]
+        turns = torch.where(varied, self.directions.to(base).view(1, 1, -1, 1, 2),
+                            base.view(b, 1, 1, q, 2))  # [B, i, 8, Q, 2]
+        first = torch.cat([base.unsqueeze(1), turns.reshape(b, -1, q, 2)], dim=1)  # [B, 1+8Q, Q, 2]
         # a failed quad's candidates are the planner's: the env ignores its command anyway
         first = torch.where(alive.view(b, 1, q, 1), first, base.unsqueeze(1))
         cost = self.finish_steps(td, first)

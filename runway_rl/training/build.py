@@ -107,16 +107,17 @@ def demonstrator_kwargs(d) -> dict:
     rollout planner's base planner's margin, orders and axis hold; none for the others)."""
     if d.guidance == "rollout":  # its base planner replans every step and tolerates failures
         return {"margin": d.margin, "orders": d.orders, "axis_hold": d.axis_hold}
-    if d.guidance != "planner":
-        return {}
-    return {"replan": d.replan, "margin": d.margin, "fault_tolerant": d.fault_tolerant,
-            "orders": d.orders, "axis_hold": d.axis_hold}
+    return _planner_kwargs(d, d.replan) if d.guidance == "planner" else {}
 
 
 def warm_teacher_kwargs(d) -> dict:
     """DAgger's warm-up teacher (``demos.dagger_warm_rounds``): the receding planner with the
     ``demos`` group's margin, fault tolerance, quad orders and axis hold."""
-    return {"replan": "step", "margin": d.margin, "fault_tolerant": d.fault_tolerant,
+    return _planner_kwargs(d, "step")
+
+
+def _planner_kwargs(d, replan: str) -> dict:
+    return {"replan": replan, "margin": d.margin, "fault_tolerant": d.fault_tolerant,
             "orders": d.orders, "axis_hold": d.axis_hold}
 
 
