@@ -405,6 +405,24 @@ def test_dagger_round_pairs_sample_as_one_concatenated_dataset():
         data.add(torch.zeros(3, 5), torch.zeros(2, 2))
 
 
+def test_dagger_round_pairs_draw_in_proportion_to_their_weights():
+    from runway_rl.demos.dagger import RoundPairs
+
+    plain = RoundPairs()
+    plain.add(torch.zeros(6, 3), torch.zeros(6, 2), torch.ones(6))  # weights of 1: uniform
+    g1, g2 = torch.Generator().manual_seed(3), torch.Generator().manual_seed(3)
+    assert torch.equal(plain.sample(64, g1), torch.randint(0, 6, (64,), generator=g2))
+    data = RoundPairs()
+    data.add(torch.zeros(6, 3), torch.zeros(6, 2))
+    data.add(torch.zeros(4, 3), torch.zeros(4, 2), torch.tensor([1.0, 1.0, 41.0, 1.0]))
+    idx = data.sample(100_000, torch.Generator().manual_seed(0))
+    counts = torch.bincount(idx, minlength=10).double() / idx.numel()
+    want = torch.tensor([1.0] * 8 + [41.0, 1.0]).double() / 50  # row 8 weighs 41
+    assert (counts - want).abs().max() < 0.01  # 100 k draws: ~0.0015 standard deviation
+    with pytest.raises(ValueError, match="weights must be"):
+        data.add(torch.zeros(2, 3), torch.zeros(2, 2), torch.tensor([1.0, 0.0]))
+
+
 def test_dagger_keeps_the_fastest_of_the_most_successful_actors(monkeypatch):
     """Rounds 5-7 fly the actor alone (beta 0) and score the fit before them: round 6's
     flights are the fastest but solve fewer, so the weights round 7 flew (as successful
@@ -424,7 +442,7 @@ def test_dagger_keeps_the_fastest_of_the_most_successful_actors(monkeypatch):
                    labelled=True):
         seen.append(first.detach().clone())  # the weights this round's flights score
         success, solve_s = next(scores)
-        return torch.randn(4, env.obs_dim), torch.zeros(4, 2), success, solve_s
+        return torch.randn(4, env.obs_dim), torch.zeros(4, 2), success, solve_s, torch.zeros(4)
 
     monkeypatch.setattr(dagger, "fly_round", fake_round)
     hist = dagger.dagger_pretrain(actor, cfg, "greedy", rounds=7, worlds=2, fit_steps=3,
@@ -449,7 +467,7 @@ def test_intolerant_scoring_leaves_out_the_flights_with_a_failure():
     scores = []
     for score_failed in (True, False):
         env = RunwayInspectionEnv(cfg, batch_size=8, seed=0)
-        _, _, success, solve_s = fly_round(actor, make_guidance("greedy", cfg), env, 1.0,
+        _, _, success, solve_s, _ = fly_round(actor, make_guidance("greedy", cfg), env, 1.0,
                                            torch.Generator().manual_seed(0),
                                            score_failed=score_failed)
         scores.append((success, solve_s))

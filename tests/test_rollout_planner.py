@@ -85,8 +85,9 @@ def test_the_scoring_round_flies_the_actor_without_the_teacher():
             raise AssertionError("the teacher was asked")
 
     gen = torch.Generator().manual_seed(0)
-    obs, labels, success, _ = fly_round(actor, Refuses(cfg), env, 0.0, gen, labelled=False)
-    assert obs.shape[0] == labels.shape[0] > 0 and 0.0 <= success <= 1.0
+    obs, labels, success, _, gains = fly_round(actor, Refuses(cfg), env, 0.0, gen, labelled=False)
+    assert obs.shape[0] == labels.shape[0] == gains.shape[0] > 0 and 0.0 <= success <= 1.0
+    assert bool((gains == 0).all())  # nobody was asked, so no label gained anything
     with pytest.raises(AssertionError, match="asked"):
         fly_round(actor, Refuses(cfg), env, 0.0, gen)
     with pytest.raises(ValueError, match="beta"):
@@ -158,3 +159,70 @@ def test_warm_rounds_need_a_teacher_and_fit_in_the_rounds():
                         warm_guidance="greedy")
     with pytest.raises(ValueError, match="warm_guidance"):
         dagger_pretrain(None, cfg, "planner", rounds=2, worlds=1, fit_steps=1, warm_rounds=1)
+
+
+def test_label_gain_is_positive_exactly_where_the_rollout_overrides_the_planner():
+    """Over whole flights: where the sent command is the planner's own (candidate 0) the
+    gain is 0, elsewhere it is the finish steps that candidate saves (> 0); some do."""
+    cfg = _cfg()
+    ro = RolloutPlanner(cfg, margin=0.3)
+    seen, real = [], ro.finish_steps
+
+    def spy(td, first):
+        cost = real(td, first)
+        seen.append((first[:, 0].clone(), cost.clone()))
+        return cost
+
+    ro.finish_steps = spy
+    env = RunwayInspectionEnv(cfg, batch_size=6, seed=11)
+    td = env.reset(TensorDict({"agents": TensorDict(
+        {"position": initial_positions(cfg, 6, 11)}, batch_size=(6, 1))}, batch_size=(6,)))
+    decisive = 0
+    for _ in range(40):
+        td = ro(td)
+        own, cost = seen[-1]
+        sent, gain = td.get(ACTION), ro.label_gain
+        overridden = (sent != own).any(-1).any(-1)
+        assert torch.equal(gain > 0, overridden)
+        assert torch.equal(gain[overridden], (cost[:, 0] - cost.min(1).values)[overridden].float())
+        decisive += int(overridden.sum())
+        td = env.step(td).get("next")
+    assert decisive > 0
+
+
+def _gain_dagger(state_dir=None, after_fit=None, gain_weight=20.0, keep=True):
+    from runway_rl.d4pg import make_actor
+    from runway_rl.demos.dagger import dagger_pretrain
+
+    cfg = preset("indoor", tiles_long=2, tiles_wide=2, max_steps=30)
+    env = RunwayInspectionEnv(cfg, batch_size=1)
+    torch.manual_seed(0)
+    actor = make_actor(env.obs_dim, env.agent_action_spec, hidden=(32, 32))
+    hist = dagger_pretrain(actor, cfg, "rollout", rounds=3, worlds=3, fit_steps=5,
+                           batch_size=32, seed=0, margin=0.3, warm_rounds=1,
+                           warm_guidance="planner", warm_kwargs={"replan": "step", "margin": 0.3},
+                           keep_warm_pairs=keep, gain_weight=gain_weight, state_dir=state_dir,
+                           after_fit=after_fit)
+    return [p.detach().clone() for p in actor.parameters()], hist
+
+
+def test_kept_warm_pairs_and_weighted_decisive_labels_resume_to_the_same_actor(tmp_path):
+    weights, hist = _gain_dagger()
+    data = [h.get("data") for h in hist]
+    assert data[2] > data[1] > data[0]  # the planner's pairs stay after the switch
+    assert hist[0]["decisive"] == 0 and hist[1]["decisive"] > 0  # the rollout's labels
+
+    class Killed(Exception):
+        pass
+
+    def kill_after_round_1(r):
+        if r == 1:
+            raise Killed
+
+    with pytest.raises(Killed):
+        _gain_dagger(state_dir=tmp_path, after_fit=kill_after_round_1)
+    resumed, hist2 = _gain_dagger(state_dir=tmp_path)  # the gains come back from disk
+    assert [h.get("data") for h in hist2] == data
+    assert all(torch.equal(a, b) for a, b in zip(weights, resumed, strict=True))
+    with pytest.raises(ValueError, match="gain_weight"):
+        _gain_dagger(gain_weight=-1.0)

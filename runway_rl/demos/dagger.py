@@ -35,6 +35,7 @@ from runway_rl.envs import RunwayConfig, RunwayInspectionEnv
 from runway_rl.guidance import Guidance, make_guidance
 
 log = logging.getLogger("runway_rl.demos")
+GAIN_CAP = 5.0  # steps: a decisive label's weight stops growing there (dagger_pretrain)
 OBS, ACTION, ALIVE = ("agents", "observation"), ("agents", "action"), ("agents", "alive")
 
 
@@ -53,11 +54,15 @@ def label_with(guidance: Guidance, env: RunwayInspectionEnv, td: TensorDict) -> 
 
 def fly_round(actor, guidance: Guidance, env: RunwayInspectionEnv, beta: float,
               generator: torch.Generator, score_failed: bool = True, should_stop=None,
-              labelled: bool = True) -> tuple[torch.Tensor, torch.Tensor, float, float] | None:
+              labelled: bool = True
+              ) -> tuple[torch.Tensor, torch.Tensor, float, float, torch.Tensor] | None:
     """One round: (observations [N, O], labels [N, 2], success rate of the round's
-    episodes, their mean solve time s over the solved ones, inf if none). Each world
-    flies one episode under the guidance (probability beta) or the actor. None when
+    episodes, their mean solve time s over the solved ones, inf if none, gains [N]). Each
+    world flies one episode under the guidance (probability beta) or the actor. None when
     ``should_stop()`` (checked every step) turned true before the flights ended.
+
+    gains: steps by which each label finishes before the base planner's own command, where
+    the guidance says (the rollout planner's ``label_gain``, per world); else zeros.
 
     score_failed: False scores only the episodes in which every quad worked to the end
     (a failure-intolerant teacher is not meant to finish the others; their count varies
@@ -71,7 +76,7 @@ def fly_round(actor, guidance: Guidance, env: RunwayInspectionEnv, beta: float,
     b, q = env.n_worlds, env.n_agents
     expert = (torch.rand(b, generator=generator) < beta).view(b, 1, 1)
     guidance.reset()
-    obs, labels = [], []
+    obs, labels, gains = [], [], []
     with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
         td = env.reset()
         running = torch.ones(b, dtype=torch.bool)
@@ -83,11 +88,14 @@ def fly_round(actor, guidance: Guidance, env: RunwayInspectionEnv, beta: float,
                 return None
             mine = actor(td.clone()).get(ACTION)
             label = label_with(guidance, env, td) if labelled else mine
+            gain = getattr(guidance, "label_gain", None) if labelled else None
             alive = td.get(ALIVE).reshape(b, q)
             all_worked &= ~running | alive.all(-1)
             keep = running.view(b, 1) & alive
             obs.append(td.get(OBS)[keep])
             labels.append(label[keep])
+            gains.append(torch.zeros(b, q)[keep] if gain is None
+                         else gain.view(b, 1).expand(b, q).float()[keep])
             td.set(ACTION, torch.where(expert, label, mine))
             nxt = env.step(td).get("next")
             steps += running.float()
@@ -101,12 +109,13 @@ def fly_round(actor, guidance: Guidance, env: RunwayInspectionEnv, beta: float,
     solved &= scored
     time_s = float(steps[solved].mean()) * env.cfg.dt if bool(solved.any()) else float("inf")
     success = float(solved.sum()) / max(1, int(scored.sum()))
-    return torch.cat(obs), torch.cat(labels), success, time_s
+    return torch.cat(obs), torch.cat(labels), success, time_s, torch.cat(gains)
 
 
 class RoundPairs:
     """DAgger's growing dataset: one (observations [n, O], labels [n, 2] m/s²) chunk per
-    round, sampled as if concatenated.
+    round, sampled as if concatenated: uniformly, or in proportion to per-pair weights where
+    a round gave some other than 1 (``sample``).
 
     Chunks instead of one tensor re-concatenated every round: that doubled the peak memory
     at each round (24x12 tiles, 2 quads: ~1 GB per round of float32 observations). TorchRL's
@@ -126,6 +135,8 @@ class RoundPairs:
         self.obs: list[torch.Tensor] = []
         self.labels: list[torch.Tensor] = []
         self.offsets = torch.zeros(1, dtype=torch.long)  # [C + 1] first index of each chunk
+        self.weights: list[torch.Tensor] = []  # [n] per chunk
+        self._cum: torch.Tensor | None = None  # cumulative weights [N], None: all 1
 
     def __len__(self) -> int:
         return int(self.offsets[-1])
@@ -135,15 +146,34 @@ class RoundPairs:
         """(observations, labels) when the dataset is one chunk, else None."""
         return (self.obs[0], self.labels[0]) if len(self.obs) == 1 else None
 
-    def add(self, obs: torch.Tensor, labels: torch.Tensor) -> None:
+    def add(self, obs: torch.Tensor, labels: torch.Tensor,
+            weights: torch.Tensor | None = None) -> None:
+        """One round's pairs; weights [n] > 0 (None: all 1)."""
         if obs.shape[0] != labels.shape[0]:
             raise ValueError(f"{obs.shape[0]} observations but {labels.shape[0]} labels")
+        w = torch.ones(obs.shape[0]) if weights is None else weights.float()
+        if w.shape != (obs.shape[0],) or not bool((w > 0).all()):
+            raise ValueError(f"weights must be [{obs.shape[0]}] and > 0, got shape "
+                             f"{tuple(w.shape)}")
         self.obs.append(obs.to(self.obs_dtype))
         self.labels.append(labels.float())
+        self.weights.append(w)
+        if len(self.weights) > 1:
+            self.weights = [torch.cat(self.weights)]
+        every = self.weights[0]
+        self._cum = None if bool((every == 1).all()) else every.double().cumsum(0)
         if sum(o.numel() * o.element_size() for o in self.obs) <= self.concat_bytes:
             self.obs, self.labels = [torch.cat(self.obs)], [torch.cat(self.labels)]
         sizes = torch.tensor([0] + [o.shape[0] for o in self.obs])
         self.offsets = sizes.cumsum(0)
+
+    def sample(self, n: int, generator: torch.Generator) -> torch.Tensor:
+        """n global indices [n]: uniform (``torch.randint``, as before weights existed)
+        when every weight is 1, else drawn with probability proportional to the weights."""
+        if self._cum is None:
+            return torch.randint(0, len(self), (n,), generator=generator)
+        u = torch.rand(n, generator=generator, dtype=torch.float64) * self._cum[-1]
+        return torch.searchsorted(self._cum, u, right=True).clamp_max(len(self) - 1)
 
     def take(self, idx: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Rows idx [N] (global indices) -> (observations [N, O] float32, labels [N, 2])."""
@@ -175,7 +205,8 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
                     seed: int = 0, bf16: str = "auto", fit_threads: int | None = None,
                     should_stop=None, state_dir: str | Path | None = None,
                     after_fit=None, warm_rounds: int = 0, warm_guidance: str | None = None,
-                    warm_kwargs: dict | None = None, **guidance_kwargs) -> list[dict]:
+                    warm_kwargs: dict | None = None, keep_warm_pairs: bool = False,
+                    gain_weight: float = 0.0, **guidance_kwargs) -> list[dict]:
     """Run ``rounds`` DAgger rounds on ``actor`` (trained in place); returns one dict
     per round (round, beta, data, loss, success of the round's flights, seconds).
 
@@ -198,6 +229,15 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
     of ``guidance`` (two teachers' labels of the same state differ), and the rounds' beta
     schedule starts again there; the actor keeps its weights.
 
+    keep_warm_pairs: the dataset does not start anew at the switch. For a warm teacher that
+    is ``guidance``'s own base (the receding planner under the rollout planner, same knobs):
+    the two label a state alike except where the rollout's choice finishes sooner.
+
+    gain_weight: a pair whose label finishes ``g`` steps before the base planner's own command
+    (the rollout planner's ``label_gain``; 0 for other teachers) is drawn into the fits with
+    weight 1 + gain_weight·min(g, GAIN_CAP). Those decisive labels are a few percent of the
+    rollout's; at weight 1 the regression averages them away with their neighbours'.
+
     bf16: "on" fits under ``torch.autocast`` to bfloat16 (weights stay float32), "off"
     in float32, "auto" on when the CPU has native bf16 (~3x faster fits on an AMX Xeon).
 
@@ -210,6 +250,8 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
     if bf16 not in ("auto", "on", "off"):
         raise ValueError(f"bf16 must be 'auto', 'on' or 'off' (got {bf16!r})")
     use_bf16 = bf16 == "on" or (bf16 == "auto" and cpu_has_bf16())
+    if not gain_weight >= 0:
+        raise ValueError(f"gain_weight must be >= 0 (got {gain_weight!r})")
     if not 0 <= warm_rounds <= rounds or (warm_rounds and warm_guidance is None):
         raise ValueError(f"warm_rounds must lie in [0, rounds={rounds}] and need a warm_guidance "
                          f"(got {warm_rounds}, {warm_guidance!r})")
@@ -242,7 +284,13 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
         "lr": lr, "seed": seed, "bf16": use_bf16, "guidance": guidance,
         "guidance_kwargs": repr(sorted(guidance_kwargs.items())), "task": repr(env_cfg),
         **({"warm": [warm_rounds, warm_guidance, repr(sorted((warm_kwargs or {}).items()))]}
-           if warm_rounds else {})})
+           if warm_rounds else {}),
+        **({"keep_warm_pairs": True} if keep_warm_pairs else {}),
+        **({"gain_weight": float(gain_weight)} if gain_weight else {})})
+
+    def weights(gains: torch.Tensor) -> torch.Tensor | None:
+        return 1.0 + gain_weight * gains.clamp(0, GAIN_CAP) if gain_weight else None
+
     saved = None if store is None else store.load()
     if saved is not None:
         mlp.load_state_dict(saved["mlp"])
@@ -250,9 +298,10 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
         sched.load_state_dict(saved["sched"])
         gen.set_state(saved["gen"])
         best, history = saved["best"], saved["history"]
-        for r_saved, (o, a) in enumerate(saved.pop("pairs")):
-            if r_saved >= warm_rounds or saved["round"] < warm_rounds:  # the current teacher's
-                data.add(o, a)
+        for r_saved, (o, a, g) in enumerate(saved.pop("pairs")):
+            # the current teacher's pairs (all, if the warm ones are kept)
+            if keep_warm_pairs or r_saved >= warm_rounds or saved["round"] < warm_rounds:
+                data.add(o, a, weights(g))
         start, t0 = saved["round"] + 1, t0 - saved["elapsed"]
         log.info("DAgger resumes after round %d of %d (%d pairs, from %s)", saved["round"],
                  rounds, len(data), store.dir)
@@ -263,7 +312,7 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
             break
         j = r if r < warm_rounds else r - warm_rounds  # rounds since the teacher's first
         beta = 1.0 if j == 0 else 0.0 if r == rounds else max(0.0, 0.5 - 0.1 * j)
-        if warm_rounds and r == warm_rounds:
+        if warm_rounds and r == warm_rounds and not keep_warm_pairs:
             data = RoundPairs(data.obs_dtype)  # a new teacher: its labels only
             log.info("DAgger round %d: %s teaches from here (the dataset starts anew)", r,
                      guidance)
@@ -275,7 +324,8 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
             log.warning("DAgger stopped during round %d of %d (its flights are dropped)", r,
                         rounds)
             break
-        o, a, success, solve_s = flown
+        o, a, success, solve_s, g = flown
+        g_round = g
         if beta == 0.0 and (success, -solve_s) > best[:2]:
             best = (success, -solve_s, copy.deepcopy(mlp.state_dict()))
         if r == rounds:  # the last flight only scores the last fit
@@ -283,10 +333,10 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
                             "flight_solve_s": solve_s, "seconds": time.perf_counter() - t0})
             break
         o, a = o.to(data.obs_dtype), a.float()  # as the dataset keeps them (once)
-        data.add(o, a)
+        data.add(o, a, weights(g))
         if store is not None:
-            store.save_round(r, o, a)
-        del o, a
+            store.save_round(r, o, a, g)
+        del o, a, g
         flight_threads = torch.get_num_threads()
         torch.set_num_threads(fit_threads or flight_threads)
         stopped = False
@@ -295,7 +345,7 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
                 if stop():
                     stopped = True
                     break
-                x, y = data.take(torch.randint(0, len(data), (batch_size,), generator=gen))
+                x, y = data.take(data.sample(batch_size, gen))
                 with torch.autocast("cpu", dtype=torch.bfloat16, enabled=use_bf16):
                     raw = mlp(x)
                 pred = squash(raw.float(), low, high)
@@ -310,6 +360,7 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
             log.warning("DAgger stopped during round %d of %d (its fit is dropped)", r, rounds)
             break
         history.append({"round": r, "beta": beta, "data": len(data), "bf16": use_bf16,
+                        "decisive": int((g_round > 0).sum()),
                         "loss": float(loss.detach()), "flight_success": success,
                         "flight_solve_s": solve_s, "seconds": time.perf_counter() - t0})
         log.info("DAgger round %d (beta %.1f): %d pairs, loss %.4f, round's flights %.1f %% "

@@ -4,7 +4,8 @@ pre-training resumes after its last completed round instead of starting again.
 Layout of ``state_dir`` (the train loop uses ``<run>/checkpoints/dagger/``):
 
     round_00.pt, round_01.pt, ...   the pairs each round added (observations in the
-                                    dataset's dtype, labels float32 m/s²), written once
+                                    dataset's dtype, labels float32 m/s², the labels'
+                                    gains in steps), written once
     state.pt                        after round r's fit: r, the actor's MLP, Adam, the
                                     lr schedule, the sampling generator, the best actor
                                     so far, the history, the settings (atomic replace)
@@ -39,7 +40,8 @@ class DaggerState:
         self.settings = settings
 
     def load(self) -> dict[str, Any] | None:
-        """The saved state with the pairs of its rounds (``"pairs"``: [(obs, labels), ...]),
+        """The saved state with the pairs of its rounds (``"pairs"``: [(obs, labels,
+        gains), ...]),
         or None: nothing saved, or saved with other settings (then removed)."""
         path = self.dir / STATE_FILE
         if not path.exists():
@@ -56,10 +58,12 @@ class DaggerState:
         state["pairs"] = [self._read_round(r) for r in range(state["round"] + 1)]
         return state
 
-    def save_round(self, r: int, obs: torch.Tensor, labels: torch.Tensor) -> None:
-        """The pairs round r added (before its ``save_state``)."""
+    def save_round(self, r: int, obs: torch.Tensor, labels: torch.Tensor,
+                   gains: torch.Tensor | None = None) -> None:
+        """The pairs round r added (before its ``save_state``); gains [n] steps (None: 0)."""
         self.dir.mkdir(parents=True, exist_ok=True)
-        _atomic_save({"obs": obs, "labels": labels}, self.dir / f"round_{r:02d}.pt")
+        g = torch.zeros(obs.shape[0]) if gains is None else gains
+        _atomic_save({"obs": obs, "labels": labels, "gains": g}, self.dir / f"round_{r:02d}.pt")
 
     def save_state(self, state: dict[str, Any]) -> None:
         """Everything but the pairs, after round ``state["round"]``'s fit."""
@@ -69,13 +73,13 @@ class DaggerState:
     def clear(self) -> None:
         shutil.rmtree(self.dir, ignore_errors=True)
 
-    def _read_round(self, r: int) -> tuple[torch.Tensor, torch.Tensor]:
+    def _read_round(self, r: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         path = self.dir / f"round_{r:02d}.pt"
         if not path.exists():
             raise FileNotFoundError(f"DAgger state {self.dir} names round {r} but {path.name} "
                                     f"is missing: delete {self.dir} to pre-train again")
         d = torch.load(path, weights_only=True)
-        return d["obs"], d["labels"]
+        return d["obs"], d["labels"], d.get("gains", torch.zeros(d["obs"].shape[0]))
 
 
 def _atomic_save(obj: Any, path: Path) -> None:

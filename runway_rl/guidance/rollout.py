@@ -60,6 +60,9 @@ class RolloutPlanner(Guidance):
         self.directions = bang_bang_directions(cfg.accel_max)
         self._envs: dict[int, object] = {}
         self.rollout_steps = 0  # copy-steps flown so far (a measure of the compute)
+        # steps [B] by which the last command sent finishes before the planner's own (0 where
+        # that is the planner's): DAgger weighs these decisive labels (demos.dagger_gain_weight)
+        self.label_gain: torch.Tensor | None = None
 
     # --------------------------------------------------------------- copies
     def _env(self, n: int):
@@ -151,6 +154,7 @@ class RolloutPlanner(Guidance):
         first = torch.where(alive.view(b, 1, q, 1), first, base.unsqueeze(1))
         cost = self.finish_steps(td, first)
         best = cost.argmin(1)  # the first minimum: the planner's own command on ties
+        self.label_gain = (cost[:, 0] - cost.min(1).values).float()
         return first[torch.arange(b), best]
 
 

@@ -303,7 +303,8 @@ def pretrain(run: Run, stop: GracefulStop, bar, logger: RunLogger) -> bool:
             should_stop=lambda: bool(stop.requested), seed=d.seed + run.cfg.seed + 1,
             state_dir=dagger_dir(run.run_dir), after_fit=after_fit,
             warm_rounds=d.dagger_warm_rounds, warm_guidance="planner" if d.dagger_warm_rounds else None,
-            warm_kwargs=warm_teacher_kwargs(d), **kwargs)
+            warm_kwargs=warm_teacher_kwargs(d), keep_warm_pairs=d.dagger_keep_warm_pairs,
+            gain_weight=d.dagger_gain_weight, **kwargs)
         run.learner.target_updater.hard_update()  # the target actor starts from the result
     n = d.pretrain_updates if run.demos is not None else 0
     while c["updates"] < n and not stop.requested:

@@ -179,6 +179,8 @@ def validate_demos(cfg: DictConfig) -> None:
     for key in ("dagger_worlds", "dagger_fit_steps", "dagger_batch"):
         _need(d[key] >= 1, f"demos.{key}", "must be >= 1", d[key])
     _need(d.dagger_lr > 0, "demos.dagger_lr", "must be > 0", d.dagger_lr)
+    _need(d.dagger_gain_weight >= 0, "demos.dagger_gain_weight", "must be >= 0",
+          d.dagger_gain_weight)
     _need(0 <= d.dagger_warm_rounds <= d.dagger_rounds, "demos.dagger_warm_rounds",
           f"must lie in [0, demos.dagger_rounds = {d.dagger_rounds}]", d.dagger_warm_rounds)
     _need(d.dagger_bf16 in ("auto", "on", "off"), "demos.dagger_bf16",
