@@ -35,7 +35,7 @@ def task_name(default, run=None, checkpoint=None, guidance="learned") -> str:
     as the resolver ``${task_name:...}`` (``training/schema.py``) that names the output
     directories of evaluate and guide, so that ``run=results/outdoor2q`` writes under ``outputs/.../outdoor2q/``."""
     src = checkpoint or run
-    if src is None or guidance != "learned":
+    if src is None or guidance not in ("learned", "rollout"):  # rollout: over the run's policy
         return str(default)
     path = Path(str(src))
     for parent in (path, *path.parents[:2]):  # run dir, policy file, checkpoints/latest

@@ -37,15 +37,20 @@ log = logging.getLogger("runway_rl.evaluate")
 def load_guidance(cfg: DictConfig):
     """(guidance module, env config) for ``cfg.guidance``."""
     name = _guidance_name(cfg)
-    if name == "learned":
-        src = cfg.checkpoint or cfg.run
+    src = cfg.checkpoint or cfg.run
+    if name == "learned" or (name == "rollout" and src is not None):
         from runway_rl.training.artifacts import load_policy
 
         try:
-            return load_policy(src)
+            policy, env_cfg = load_policy(src)
         except FileNotFoundError as err:
             key = "checkpoint" if cfg.checkpoint else "run"
             raise ConfigError(f"{key}={src}: {err}") from None
+        if name == "learned":
+            return policy, env_cfg
+        from runway_rl.guidance.rollout import RolloutPlanner
+
+        return RolloutPlanner(env_cfg, policy=policy), env_cfg  # lookahead over the policy
     from runway_rl.guidance import make_guidance
     from runway_rl.training.validate import env_config
 
@@ -123,6 +128,8 @@ def run(cfg: DictConfig, out_dir: Path | None = None) -> dict:
     doc.setdefault("results", {}).update(results)
     doc.update(name=name, guidance=cfg.guidance, n_worlds=cfg.n_worlds, seed=cfg.eval.seed,
                env=env_cfg.to_dict())
+    if cfg.guidance == "rollout" and (cfg.checkpoint or cfg.run):
+        doc["rollout_base"] = str(cfg.checkpoint or cfg.run)  # lookahead over this policy
     doc_path = write_json(out / "eval.json", doc)
     paper = paper_times(paper_row(name, cfg.guidance, failure=failure is not None))
     table = markdown_table(EVAL_COLUMNS, [eval_row(name, cfg.guidance, s, paper)

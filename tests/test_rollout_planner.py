@@ -226,3 +226,30 @@ def test_kept_warm_pairs_and_weighted_decisive_labels_resume_to_the_same_actor(t
     assert all(torch.equal(a, b) for a, b in zip(weights, resumed, strict=True))
     with pytest.raises(ValueError, match="gain_weight"):
         _gain_dagger(gain_weight=-1.0)
+
+
+def test_rollout_over_a_trained_policy_costs_its_flight_and_is_never_slower():
+    """With policy= the base is the actor (results/indoor1q): its own command costs what
+    its own flight takes (within a step: its MLP may round differently at the copies'
+    batch size), and the lookahead's flights are no slower per world."""
+    from runway_rl.training.artifacts import load_policy
+
+    actor, cfg = load_policy("results/indoor1q")
+    cfg = cfg.replace(dynamics="dynamics")
+    n, seed = 2, 5
+    own = _flights(cfg, actor, n=n, seed=seed)
+    assert bool(own["success"].all())
+    ro = RolloutPlanner(cfg, policy=actor)
+    env = RunwayInspectionEnv(cfg, batch_size=n, seed=seed)
+    td = env.reset(TensorDict({"agents": TensorDict(
+        {"position": initial_positions(cfg, n, seed)}, batch_size=(n, 1))}, batch_size=(n,)))
+    ro._alloc(n, 1, td.get(("agents", "position")))
+    with torch.no_grad():
+        first = actor(td.clone()).get(ACTION)
+        steps = ro.finish_steps(td, first.unsqueeze(1))[:, 0]
+    want = torch.round(own["solve_time"] / cfg.dt).long()
+    assert int((steps - want).abs().max()) <= 1, (steps, want)
+    mine = _flights(cfg, ro, n=n, seed=seed)
+    assert bool(mine["success"].all())
+    assert bool((mine["solve_time"] <= own["solve_time"] + cfg.dt + 1e-6).all())
+    assert float(mine["solve_time"].mean()) < float(own["solve_time"].mean())

@@ -13,6 +13,11 @@ eight bang-bang directions (each axis −a_max, 0 or +a_max, not both 0) with th
 quads on the planner's command: 1 + 8·Q copies, each flown to the end at every step (a
 few seconds per step for 256 worlds on one core, where the planner takes ~2 ms).
 
+With ``policy`` (a trained actor, a TensorDict module reading the observation) the base is
+that policy instead of the planner: its own command is candidate 0, and it flies the copies
+to the end (``python -m runway_rl.evaluate guidance=rollout run=RUN``): the same one-step
+improvement, over a learned policy.
+
 The copies start from what the guidance knows: the positions, velocities, tiles and alive
 flags it reads, the commands it sent (the delay line; DAgger's labeller feeds it the env's)
 and the integral controller's state recovered from the last velocity change, as the
@@ -46,11 +51,14 @@ class RolloutPlanner(Guidance):
         cfg: the task.
         margin, backoff, orders, axis_hold: the base planner's (``CoveragePlanner``).
         compact_every: steps between droppings of the finished copies (their cost is known).
+        policy: a deterministic actor as the base instead of the planner (None: the planner).
     """
 
     def __init__(self, cfg: RunwayConfig, margin: float = 0.3, backoff: float = 0.05,
-                 orders: str = "all", axis_hold: float = 0.0, compact_every: int = 4):
+                 orders: str = "all", axis_hold: float = 0.0, compact_every: int = 4,
+                 policy=None):
         super().__init__(cfg)
+        self.policy = policy
         if compact_every < 1:
             raise ValueError(f"compact_every must be >= 1, got {compact_every!r}")
         self.base_kwargs = {"margin": margin, "backoff": backoff, "replan": "step",
@@ -94,12 +102,20 @@ class RolloutPlanner(Guidance):
         env._s = known.rows(torch.arange(b).repeat_interleave(k))
         return env
 
-    def _base(self, env, history, last_vel) -> CoveragePlanner:
+    def _base(self, env, history, last_vel):
         """The base planner, its state set for env's worlds (it keeps none between steps
-        but the delay line and the last velocity)."""
+        but the delay line and the last velocity); or the policy (td -> td with the action)."""
+        if self.policy is not None:
+            return self._policy_step
         self.base._alloc(env.n_worlds, env.n_agents, env.pos)
         self.base.history, self.base.last_vel = history.clone(), last_vel.clone()
         return self.base
+
+    def _policy_step(self, td: TensorDictBase) -> TensorDictBase:
+        from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+        with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+            return self.policy(td)
 
     def finish_steps(self, td: TensorDictBase, first: torch.Tensor) -> torch.Tensor:
         """Steps [B, K] until every tile is inspected, for each world of td and candidate
@@ -130,11 +146,11 @@ class RolloutPlanner(Guidance):
                 # drop the finished copies; a fresh receding planner keeps no state but
                 # the delay line and the last velocity
                 keep = flying.nonzero().squeeze(-1)
-                hist, last = planner.history[keep], planner.last_vel[keep]
                 sub = self._env(keep.numel())
                 sub._s = env._s.rows(keep)
+                if self.policy is None:  # (a policy keeps no state at all)
+                    planner = self._base(sub, planner.history[keep], planner.last_vel[keep])
                 env, nxt, idx = sub, nxt[keep], idx[keep]
-                planner = self._base(env, hist, last)
             out = planner(nxt)
         return cost.view(b, k)
 
@@ -145,15 +161,15 @@ class RolloutPlanner(Guidance):
         own = self._copies(td, 1)
         base = self._base(own, self.history, self.last_vel)(own._output(reward=None)
                                                             ).get(ACTION)  # [B, Q, 2]
-        # quad i on each of the 8 directions, the others on the planner's command
+        # quad i on each of the 8 directions, the others on the base's command
         varied = torch.eye(q, dtype=torch.bool).view(1, q, 1, q, 1)  # [1, i, 1, Q, 1]
         turns = torch.where(varied, self.directions.to(base).view(1, 1, -1, 1, 2),
                             base.view(b, 1, 1, q, 2))  # [B, i, 8, Q, 2]
         first = torch.cat([base.unsqueeze(1), turns.reshape(b, -1, q, 2)], dim=1)  # [B, 1+8Q, Q, 2]
-        # a failed quad's candidates are the planner's: the env ignores its command anyway
+        # a failed quad's candidates are the base's: the env ignores its command anyway
         first = torch.where(alive.view(b, 1, q, 1), first, base.unsqueeze(1))
         cost = self.finish_steps(td, first)
-        best = cost.argmin(1)  # the first minimum: the planner's own command on ties
+        best = cost.argmin(1)  # the first minimum: the base's own command on ties
         self.label_gain = (cost[:, 0] - cost.min(1).values).float()
         return first[torch.arange(b), best]
 
