@@ -55,6 +55,27 @@ def test_learned_policy_from_a_run_dir_leaves_the_run_as_it_is(tmp_path):
         run(_cfg(f"run={run_dir}", "n_worlds=2"))  # outside the CLI: no default directory
 
 
+def test_rollout_over_a_run_flies_its_task_and_leaves_the_run_as_it_is(tmp_path):
+    """guidance=rollout run=RUN: the lookahead over the run's policy, on the policy's own task
+    (the run's name in the output), the base named in eval.json, the run untouched."""
+    from runway_rl.training.artifacts import PolicyArtefact
+
+    art = PolicyArtefact(preset("indoor", tiles_long=2, tiles_wide=2, max_steps=20), (16,), "relu")
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    art.save(run_dir / "policy.pt", art.build())
+    (run_dir / "config.yaml").write_text("name: tiny2x2\n")
+    before = {p.name: p.read_bytes() for p in run_dir.iterdir()}
+    doc = run(_cfg("guidance=rollout", f"run={run_dir}", "n_worlds=2", "modes=[dynamics]"),
+              out_dir=tmp_path / "out")
+    assert {p.name: p.read_bytes() for p in run_dir.iterdir()} == before
+    assert doc["guidance"] == "rollout" and doc["rollout_base"] == str(run_dir)
+    assert doc["name"] == "tiny2x2" and doc["env"]["max_steps"] == 20
+    assert doc["results"]["dynamics"]["n_worlds"] == 2 and "counters" not in doc
+    with pytest.raises(ValueError, match="run=.*no such run"):
+        run(_cfg("guidance=rollout", f"run={tmp_path / 'nope'}", f"out={tmp_path}"))
+
+
 @pytest.mark.parametrize("overrides, msg", [
     (["guidance=learned"], "run=<run directory>"),
     (["guidance=spiral"], "guidance must be one of"),
