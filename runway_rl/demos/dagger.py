@@ -237,6 +237,8 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
     (the rollout planner's ``label_gain``; 0 for other teachers) is drawn into the fits with
     weight 1 + gain_weight·min(g, GAIN_CAP). Those decisive labels are a few percent of the
     rollout's; at weight 1 the regression averages them away with their neighbours'.
+    Measured on indoor 1Q (RESULTS, "Session 18"): w = 10 and 40 made the clone slower round
+    after round, as the share of overrides in its own flights grew (6.5 % to 25 %).
 
     bf16: "on" fits under ``torch.autocast`` to bfloat16 (weights stay float32), "off"
     in float32, "auto" on when the CPU has native bf16 (~3x faster fits on an AMX Xeon).
