@@ -4,6 +4,7 @@
     python -m runway_rl.guide run=results/outdoor2q transport=mavlink listen=0.0.0.0:14550
     python -m runway_rl.guide run=results/outdoor2q policy=onnx           # onnxruntime
     python -m runway_rl.guide +experiment=outdoor2q guidance=planner
+    python -m runway_rl.guide run=results/indoor1q guidance=rollout         # lookahead (slow ticks)
     python -m runway_rl.guide run=results/outdoor2q frame.origin=[120,-40] frame.heading_deg=35
 
 Listens on ``listen`` for each quad's LOCAL_POSITION_NED and HEARTBEAT (system ids

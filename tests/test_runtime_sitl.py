@@ -154,3 +154,23 @@ def test_quad_back_after_an_outage_rejoins_only_if_configured(tmp_path, rejoin):
     if not rejoin:
         assert summary["failures"] == [{"quad": 1, "sysid": 2, "reason": "timeout", "t": 10.8}]
         assert vehicles.holding[1]
+
+
+def test_lookahead_over_a_policy_flies_the_in_process_flight(tmp_path):
+    """guidance=rollout run=results/indoor1q at the ground station (lockstep, JSON link):
+    the flight of the in-process evaluation of the same world, tile for tile."""
+    from runway_rl.runtime.guidances import load_guidance
+
+    guidance, cfg, label = load_guidance("rollout", run="results/indoor1q")
+    cfg = cfg.replace(dynamics="dynamics")
+    start = start_of(cfg, 0)
+    ref = reference(load_guidance("rollout", run="results/indoor1q")[0], cfg, start)
+    assert not bool(ref.done_time.isnan().any()) and label == "rollout:torch:results/indoor1q"
+    summary, flight, _, _ = fly(guidance, cfg, start, tmp_path)
+    assert summary["reason"] == "inspected" and summary["tiles_left"] == 0
+    assert summary["solve_time"] == pytest.approx(float(ref.done_time[0]))
+    assert inspect_times_equal(flight, ref)
+    with pytest.raises(ValueError, match="torch policy"):
+        load_guidance("rollout", run="results/indoor1q", policy="onnx")
+    with pytest.raises(ValueError, match="needs the task"):
+        load_guidance("rollout")

@@ -32,7 +32,7 @@ class LimitsConfig:
 
 @dataclass
 class GuideConfig(TrainConfig):
-    guidance: str = "learned"  # learned | planner | greedy | zigzag
+    guidance: str = "learned"  # learned | planner | greedy | zigzag | rollout (with run=: over its policy)
     run: str | None = None  # run directory (policy + task)
     checkpoint: str | None = None  # or a policy file / checkpoint
     policy: str = "torch"  # torch | onnx (learned)

@@ -8,11 +8,13 @@ motion with ``model`` ("dynamics": the point mass + integral controller, as real
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 from runway_rl.envs.config import RunwayConfig
 
-NAMES = ("learned", "planner", "greedy", "zigzag")
+log = logging.getLogger("runway_rl.guide")
+NAMES = ("learned", "planner", "greedy", "zigzag", "rollout")
 POLICIES = ("torch", "onnx")
 
 
@@ -24,6 +26,11 @@ def load_guidance(name: str, *, run: str | None = None, checkpoint: str | None =
     learned: from ``checkpoint`` or ``run`` (``load_policy``), or from ``onnx_file`` alone;
     policy="onnx" flies it with onnxruntime (``onnx_file``, else ``RUN/actor.onnx``, else an
     in-memory export). Baselines: the task of ``run`` if given, else ``env_cfg``.
+    rollout: one step of lookahead (``guidance.rollout``) over the torch policy of ``run`` /
+    ``checkpoint``, else over the receding planner; its copies fly ``model``. Its ticks are
+    slow: over ``results/indoor1q`` p50 57-70 ms but up to ~0.5 s early in a flight, when
+    each copy has the whole inspection left (RESULTS, "Session 18"), so a 5 Hz loop skips
+    slots there (the loop's overruns); a warning says so. Meant for SITL and lockstep runs.
     """
     if name not in NAMES:
         raise ValueError(f"guidance must be one of {list(NAMES)} (got {name!r})")
@@ -58,6 +65,25 @@ def load_guidance(name: str, *, run: str | None = None, checkpoint: str | None =
 
         actor, cfg = load_policy(src)
         return actor.eval(), cfg, f"learned:torch:{src}"
+    if name == "rollout":
+        from runway_rl.guidance.rollout import RolloutPlanner
+
+        if src is None:
+            if env_cfg is None:
+                raise ValueError("guidance=rollout needs the task: +experiment=NAME, or "
+                                 "run=<run dir> for the lookahead over its policy")
+            log.warning("guidance=rollout: a tick flies 1 + 8·Q copies of the world to the end "
+                        "(over a 5 Hz tick for most tasks; unmeasured at the ground station)")
+            return RolloutPlanner(env_cfg.replace(dynamics=model)), env_cfg, "rollout"
+        if policy != "torch":
+            raise ValueError(f"guidance=rollout flies the torch policy (got policy={policy!r})")
+        log.warning("guidance=rollout: a tick flies 1 + 8·Q copies of the world to the end "
+                    "(one quad indoors: up to ~0.5 s early in a flight, over a 5 Hz tick)")
+        from runway_rl.training.artifacts import load_policy
+
+        actor, cfg = load_policy(src)
+        return (RolloutPlanner(cfg.replace(dynamics=model), policy=actor.eval()), cfg,
+                f"rollout:torch:{src}")
     if src is not None:
         from runway_rl.training.artifacts import load_policy
 
