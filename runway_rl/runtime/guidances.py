@@ -28,7 +28,7 @@ def load_guidance(name: str, *, run: str | None = None, checkpoint: str | None =
     in-memory export). Baselines: the task of ``run`` if given, else ``env_cfg``.
     rollout: one step of lookahead (``guidance.rollout``) over the torch policy of ``run`` /
     ``checkpoint``, else over the receding planner; its copies fly ``model``. Its ticks are
-    slow: over ``results/indoor1q`` p50 57-70 ms but up to ~0.5 s early in a flight, when
+    slow: over ``results/indoor1q`` p50 ~60-90 ms but up to ~0.6 s early in a flight, when
     each copy has the whole inspection left (RESULTS, "Session 18"), so a 5 Hz loop skips
     slots there (the loop's overruns); a warning says so. Meant for SITL and lockstep runs.
     """
@@ -78,7 +78,7 @@ def load_guidance(name: str, *, run: str | None = None, checkpoint: str | None =
         if policy != "torch":
             raise ValueError(f"guidance=rollout flies the torch policy (got policy={policy!r})")
         log.warning("guidance=rollout: a tick flies 1 + 8·Q copies of the world to the end "
-                    "(one quad indoors: up to ~0.5 s early in a flight, over a 5 Hz tick)")
+                    "(one quad indoors: up to ~0.6 s early in a flight, over a 5 Hz tick)")
         from runway_rl.training.artifacts import load_policy
 
         actor, cfg = load_policy(src)
