@@ -135,7 +135,7 @@ class RoundPairs:
         self.obs: list[torch.Tensor] = []
         self.labels: list[torch.Tensor] = []
         self.offsets = torch.zeros(1, dtype=torch.long)  # [C + 1] first index of each chunk
-        self.weights: list[torch.Tensor] = []  # [n] per chunk
+        self.weights = torch.zeros(0)  # [N], one per pair
         self._cum: torch.Tensor | None = None  # cumulative weights [N], None: all 1
 
     def __len__(self) -> int:
@@ -157,11 +157,8 @@ class RoundPairs:
                              f"{tuple(w.shape)}")
         self.obs.append(obs.to(self.obs_dtype))
         self.labels.append(labels.float())
-        self.weights.append(w)
-        if len(self.weights) > 1:
-            self.weights = [torch.cat(self.weights)]
-        every = self.weights[0]
-        self._cum = None if bool((every == 1).all()) else every.double().cumsum(0)
+        self.weights = torch.cat([self.weights, w])
+        self._cum = None if bool((self.weights == 1).all()) else self.weights.double().cumsum(0)
         if sum(o.numel() * o.element_size() for o in self.obs) <= self.concat_bytes:
             self.obs, self.labels = [torch.cat(self.obs)], [torch.cat(self.labels)]
         sizes = torch.tensor([0] + [o.shape[0] for o in self.obs])
@@ -327,7 +324,7 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
                         rounds)
             break
         o, a, success, solve_s, g = flown
-        g_round = g
+        decisive = int((g > 0).sum())  # labels where the teacher overrode its base
         if beta == 0.0 and (success, -solve_s) > best[:2]:
             best = (success, -solve_s, copy.deepcopy(mlp.state_dict()))
         if r == rounds:  # the last flight only scores the last fit
@@ -362,7 +359,7 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
             log.warning("DAgger stopped during round %d of %d (its fit is dropped)", r, rounds)
             break
         history.append({"round": r, "beta": beta, "data": len(data), "bf16": use_bf16,
-                        "decisive": int((g_round > 0).sum()),
+                        "decisive": decisive,
                         "loss": float(loss.detach()), "flight_success": success,
                         "flight_solve_s": solve_s, "seconds": time.perf_counter() - t0})
         log.info("DAgger round %d (beta %.1f): %d pairs, loss %.4f, round's flights %.1f %% "

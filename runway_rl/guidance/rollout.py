@@ -59,6 +59,10 @@ class RolloutPlanner(Guidance):
                  policy=None):
         super().__init__(cfg)
         self.policy = policy
+        if policy is not None:  # (torchrl only where a policy flies: the planner needs none)
+            from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+            self._deterministic = set_exploration_type(ExplorationType.DETERMINISTIC)
         if compact_every < 1:
             raise ValueError(f"compact_every must be >= 1, got {compact_every!r}")
         self.base_kwargs = {"margin": margin, "backoff": backoff, "replan": "step",
@@ -112,9 +116,7 @@ class RolloutPlanner(Guidance):
         return self.base
 
     def _policy_step(self, td: TensorDictBase) -> TensorDictBase:
-        from torchrl.envs.utils import ExplorationType, set_exploration_type
-
-        with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+        with self._deterministic, torch.no_grad():
             return self.policy(td)
 
     def finish_steps(self, td: TensorDictBase, first: torch.Tensor) -> torch.Tensor:

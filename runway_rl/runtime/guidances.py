@@ -68,17 +68,15 @@ def load_guidance(name: str, *, run: str | None = None, checkpoint: str | None =
     if name == "rollout":
         from runway_rl.guidance.rollout import RolloutPlanner
 
-        if src is None:
-            if env_cfg is None:
-                raise ValueError("guidance=rollout needs the task: +experiment=NAME, or "
-                                 "run=<run dir> for the lookahead over its policy")
-            log.warning("guidance=rollout: a tick flies 1 + 8·Q copies of the world to the end "
-                        "(over a 5 Hz tick for most tasks; unmeasured at the ground station)")
-            return RolloutPlanner(env_cfg.replace(dynamics=model)), env_cfg, "rollout"
-        if policy != "torch":
+        if src is None and env_cfg is None:
+            raise ValueError("guidance=rollout needs the task: +experiment=NAME, or "
+                             "run=<run dir> for the lookahead over its policy")
+        if src is not None and policy != "torch":
             raise ValueError(f"guidance=rollout flies the torch policy (got policy={policy!r})")
         log.warning("guidance=rollout: a tick flies 1 + 8·Q copies of the world to the end "
                     "(one quad indoors: up to ~0.6 s early in a flight, over a 5 Hz tick)")
+        if src is None:
+            return RolloutPlanner(env_cfg.replace(dynamics=model)), env_cfg, "rollout"
         from runway_rl.training.artifacts import load_policy
 
         actor, cfg = load_policy(src)
