@@ -36,6 +36,7 @@ from runway_rl.guidance.planner import CoveragePlanner
 
 ACTION = ("agents", "action")
 POS, VEL = ("agents", "position"), ("agents", "velocity")
+OBS = ("agents", "observation")
 
 
 def bang_bang_directions(a_max: float) -> torch.Tensor:
@@ -62,7 +63,16 @@ class RolloutPlanner(Guidance):
         if policy is not None:  # (torchrl only where a policy flies: the planner needs none)
             from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+            from runway_rl.d4pg.networks import policy_parts
+
             self._deterministic = set_exploration_type(ExplorationType.DETERMINISTIC)
+            # the actor as a tensor function where it is one of ours (make_actor): the copies'
+            # steps then skip the TensorDict modules' dispatch (~0.5 ms of ~3 ms per step of
+            # 9 copies, indoor 1Q on one core); else the module itself
+            try:
+                self._tensor_policy = policy_parts(policy)
+            except (ValueError, TypeError, AttributeError, IndexError):
+                self._tensor_policy = None
         if compact_every < 1:
             raise ValueError(f"compact_every must be >= 1, got {compact_every!r}")
         self.base_kwargs = {"margin": margin, "backoff": backoff, "replan": "step",
@@ -81,7 +91,10 @@ class RolloutPlanner(Guidance):
         from runway_rl.envs.runway_env import RunwayInspectionEnv
 
         if n not in self._envs:
-            if len(self._envs) > 8:
+            # one env per batch size: with one world at the ground station the compactions
+            # ask for every size up to 1 + 8·Q; a bound of 8 rebuilt them every tick (~3 ms
+            # each)
+            if len(self._envs) >= 32:
                 self._envs.clear()
             self._envs[n] = RunwayInspectionEnv(self.cfg, batch_size=n)
         return self._envs[n]
@@ -116,6 +129,13 @@ class RolloutPlanner(Guidance):
         return self.base
 
     def _policy_step(self, td: TensorDictBase) -> TensorDictBase:
+        if self._tensor_policy is not None:
+            from runway_rl.d4pg.networks import squash
+
+            mlp, low, high = self._tensor_policy
+            with torch.no_grad():
+                td.set(ACTION, squash(mlp(td.get(OBS)), low, high))
+            return td
         with self._deterministic, torch.no_grad():
             return self.policy(td)
 
