@@ -184,7 +184,9 @@ def test_label_gain_is_positive_exactly_where_the_rollout_overrides_the_planner(
         sent, gain = td.get(ACTION), ro.label_gain
         overridden = (sent != own).any(-1).any(-1)
         assert torch.equal(gain > 0, overridden)
-        assert torch.equal(gain[overridden], (cost[:, 0] - cost.min(1).values)[overridden].float())
+        fastest = cost.min(1).values  # (a copy pruned 5 steps behind its world's first reads 6)
+        saved = (cost[:, 0].clamp_max(fastest + ro.prune_slack + 1) - fastest).float()
+        assert torch.equal(gain[overridden], saved[overridden])
         decisive += int(overridden.sum())
         td = env.step(td).get("next")
     assert decisive > 0
@@ -277,3 +279,38 @@ def test_the_copies_run_the_actor_as_a_tensor_function_with_the_modules_actions(
     other = RolloutPlanner(cfg, policy=const)
     assert other._tensor_policy is None
     assert torch.equal(other._policy_step(td.clone()).get(ACTION), torch.ones(37, 1, 2))
+
+
+@pytest.mark.parametrize("base", ["planner", "policy"])
+def test_pruning_the_copies_behind_changes_no_command_and_saves_copy_steps(base):
+    """The default prune_slack stops the copies 5 steps behind their world's first
+    finisher: every command sent over whole flights is the unpruned lookahead's, the gain
+    is the unpruned one capped at slack + 1, and fewer copy-steps are flown."""
+    if base == "policy":
+        from runway_rl.training.artifacts import load_policy
+
+        actor, cfg = load_policy("results/indoor1q")
+        cfg, kw, n = cfg.replace(dynamics="dynamics"), {"policy": actor}, 3
+    else:
+        cfg, kw, n = _cfg(), {"margin": 0.3}, 6
+    pruned, full = RolloutPlanner(cfg, **kw), RolloutPlanner(cfg, prune_slack=None, **kw)
+    assert pruned.prune_slack == 5
+    env = RunwayInspectionEnv(cfg, batch_size=n, seed=11)
+    td = env.reset(TensorDict({"agents": TensorDict(
+        {"position": initial_positions(cfg, n, 11)}, batch_size=(n, 1))}, batch_size=(n,)))
+    for _ in range(cfg.max_steps):
+        sent = pruned(td.clone()).get(ACTION)
+        assert torch.equal(sent, full(td.clone()).get(ACTION))
+        assert torch.equal(pruned.label_gain, full.label_gain.clamp_max(6))
+        td.set(ACTION, sent)
+        td = env.step(td).get("next")
+        if bool(td.get("done").all()):
+            break
+    assert bool(td.get("terminated").all())
+    assert pruned.rollout_steps < full.rollout_steps
+
+
+def test_prune_slack_must_be_a_whole_number_of_steps_or_none():
+    for bad in (-1, 2.5, True):
+        with pytest.raises(ValueError, match="prune_slack"):
+            RolloutPlanner(_cfg(), prune_slack=bad)

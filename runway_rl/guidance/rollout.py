@@ -11,7 +11,8 @@ the state: a DAgger teacher (``demos.guidance=rollout``).
 Candidates per world: the planner's own command, then for each working quad in turn the
 eight bang-bang directions (each axis −a_max, 0 or +a_max, not both 0) with the other
 quads on the planner's command: 1 + 8·Q copies, each flown to the end at every step (a
-few seconds per step for 256 worlds on one core, where the planner takes ~2 ms).
+few seconds per step for 256 worlds on one core, where the planner takes ~2 ms), or until it
+is ``prune_slack`` steps behind its world's first finisher: it can no longer be chosen.
 
 With ``policy`` (a trained actor, a TensorDict module reading the observation) the base is
 that policy instead of the planner: its own command is candidate 0, and it flies the copies
@@ -35,6 +36,7 @@ from runway_rl.guidance.base import ALIVE, Guidance
 from runway_rl.guidance.planner import CoveragePlanner
 
 ACTION = ("agents", "action")
+GAIN_EXACT = 5  # steps: the default prune_slack, so label_gain is exact up to DAgger's GAIN_CAP
 POS, VEL = ("agents", "position"), ("agents", "velocity")
 OBS = ("agents", "observation")
 
@@ -53,12 +55,22 @@ class RolloutPlanner(Guidance):
         margin, backoff, orders, axis_hold: the base planner's (``CoveragePlanner``).
         compact_every: steps between droppings of the finished copies (their cost is known).
         policy: a deterministic actor as the base instead of the planner (None: the planner).
+        prune_slack: steps: a copy still flying that many steps after its world's first
+            finisher is stopped (it cannot be chosen; its cost reads as not finished), so a
+            candidate after which the base loops to the end of the episode costs a few steps,
+            not the rest of the episode. The choice is the same as without pruning, and
+            ``label_gain`` exact up to the slack (above it: slack + 1). None: every copy
+            flies to the end.
     """
 
     def __init__(self, cfg: RunwayConfig, margin: float = 0.3, backoff: float = 0.05,
                  orders: str = "all", axis_hold: float = 0.0, compact_every: int = 4,
-                 policy=None):
+                 policy=None, prune_slack: int | None = GAIN_EXACT):
         super().__init__(cfg)
+        if prune_slack is not None and (isinstance(prune_slack, bool) or
+                                        not isinstance(prune_slack, int) or prune_slack < 0):
+            raise ValueError(f"prune_slack must be an integer >= 0 or None, got {prune_slack!r}")
+        self.prune_slack = prune_slack
         self.policy = policy
         if policy is not None:  # (torchrl only where a policy flies: the planner needs none)
             from torchrl.envs.utils import ExplorationType, set_exploration_type
@@ -142,7 +154,7 @@ class RolloutPlanner(Guidance):
     def finish_steps(self, td: TensorDictBase, first: torch.Tensor) -> torch.Tensor:
         """Steps [B, K] until every tile is inspected, for each world of td and candidate
         first command first [B, K, Q, 2] m/s², the base planner flying after it (10 ×
-        max_steps where it does not finish in the episode)."""
+        max_steps where it does not finish in the episode, or was pruned: ``prune_slack``)."""
         b, k, q = first.shape[:3]
         n = b * k
         env = self._copies(td, k)
@@ -160,6 +172,9 @@ class RolloutPlanner(Guidance):
             new = nxt.get("terminated").reshape(-1) & (cost[idx] == unset)
             cost[idx[new]] = env.steps[new] - step0[idx[new]]
             flying = cost[idx] == unset
+            if self.prune_slack is not None:  # (every copy has flown t steps)
+                first_done = cost.view(b, k).min(1).values  # [B] unset while none finished
+                flying &= first_done[idx // k] + self.prune_slack >= t
             if not bool(flying.any()) or int(env.steps.max()) >= self.cfg.max_steps:
                 break
             if planner is None:  # after the candidates: the base planner flies
@@ -192,7 +207,10 @@ class RolloutPlanner(Guidance):
         first = torch.where(alive.view(b, 1, q, 1), first, base.unsqueeze(1))
         cost = self.finish_steps(td, first)
         best = cost.argmin(1)  # the first minimum: the base's own command on ties
-        self.label_gain = (cost[:, 0] - cost.min(1).values).float()
+        fastest = cost.min(1).values
+        own_cost = cost[:, 0] if self.prune_slack is None else \
+            cost[:, 0].clamp_max(fastest + self.prune_slack + 1)
+        self.label_gain = (own_cost - fastest).float()
         return first[torch.arange(b), best]
 
 

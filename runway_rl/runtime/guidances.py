@@ -28,9 +28,10 @@ def load_guidance(name: str, *, run: str | None = None, checkpoint: str | None =
     in-memory export). Baselines: the task of ``run`` if given, else ``env_cfg``.
     rollout: one step of lookahead (``guidance.rollout``) over the torch policy of ``run`` /
     ``checkpoint``, else over the receding planner; its copies fly ``model``. Its ticks are
-    slow: over ``results/indoor1q`` p50 ~60-90 ms but up to ~0.6 s early in a flight, when
-    each copy has the whole inspection left (RESULTS, "Session 18"), so a 5 Hz loop skips
-    slots there (the loop's overruns); a warning says so. Meant for SITL and lockstep runs.
+    slow: indoors (``results/indoor1q``, ``results/indoor2q``) p50 ~60-70 ms, p99 130-160 ms
+    in lockstep, under dt; outdoors (``results/outdoor1q``) p50 ~170 ms, p99 ~370 ms, 40 % of
+    the ticks over dt (RESULTS, "Session 19"), so a 5 Hz loop skips slots there (the loop's
+    overruns); a warning says so.
     """
     if name not in NAMES:
         raise ValueError(f"guidance must be one of {list(NAMES)} (got {name!r})")
@@ -73,8 +74,8 @@ def load_guidance(name: str, *, run: str | None = None, checkpoint: str | None =
                              "run=<run dir> for the lookahead over its policy")
         if src is not None and policy != "torch":
             raise ValueError(f"guidance=rollout flies the torch policy (got policy={policy!r})")
-        log.warning("guidance=rollout: a tick flies 1 + 8·Q copies of the world to the end "
-                    "(one quad indoors: up to ~0.6 s early in a flight, over a 5 Hz tick)")
+        log.warning("guidance=rollout: a tick flies 1 + 8·Q copies of the world until they finish "
+                    "(indoors p99 ~150 ms; outdoors ~40 % of the ticks over a 5 Hz tick)")
         if src is None:
             return RolloutPlanner(env_cfg.replace(dynamics=model)), env_cfg, "rollout"
         from runway_rl.training.artifacts import load_policy
