@@ -56,9 +56,9 @@ class RolloutPlanner(Guidance):
         compact_every: steps between droppings of the finished copies (their cost is known).
         policy: a deterministic actor as the base instead of the planner (None: the planner).
         prune_slack: steps: a copy still flying that many steps after its world's first
-            finisher is stopped (it cannot be chosen; its cost reads as not finished), so a
-            candidate after which the base loops to the end of the episode costs a few steps,
-            not the rest of the episode. The choice is the same as without pruning, and
+            finisher is stopped at the next compaction (it cannot be chosen; its cost then
+            reads as not finished), so a candidate after which the base flies on to the end
+            of the episode costs a few steps, not the rest of the episode. The choice is the same as without pruning, and
             ``label_gain`` exact up to the slack (above it: slack + 1). None: every copy
             flies to the end.
     """
