@@ -259,26 +259,25 @@ def test_rollout_over_a_trained_policy_costs_its_flight_and_is_never_slower():
 
 def test_the_copies_run_the_actor_as_a_tensor_function_with_the_modules_actions():
     """A make_actor policy is flown through its MLP (policy_parts) in the copies, to the bit
-    the TensorDict actor's action; another TensorDict policy is called as a module."""
+    the TensorDict actor's action; a policy that is not make_actor's is refused by name."""
     from tensordict.nn import TensorDictModule
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
 
     from runway_rl.training.artifacts import load_policy
 
     actor, cfg = load_policy("results/indoor1q")
     ro = RolloutPlanner(cfg, policy=actor)
-    assert ro._tensor_policy is not None
-    obs_dim = ro._tensor_policy[0][0].in_features
+    obs_dim = ro._actor_parts[0][0].in_features
     obs = torch.randn(37, 1, obs_dim, generator=torch.Generator().manual_seed(0))
     td = TensorDict({"agents": TensorDict({"observation": obs}, batch_size=(37, 1))},
                     batch_size=(37,))
-    with ro._deterministic, torch.no_grad():
+    with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
         want = actor(td.clone()).get(ACTION)
     assert torch.equal(ro._policy_step(td.clone()).get(ACTION), want)
     const = TensorDictModule(lambda o: torch.ones(*o.shape[:-1], 2),
                              in_keys=[("agents", "observation")], out_keys=[ACTION])
-    other = RolloutPlanner(cfg, policy=const)
-    assert other._tensor_policy is None
-    assert torch.equal(other._policy_step(td.clone()).get(ACTION), torch.ones(37, 1, 2))
+    with pytest.raises(ValueError, match="make_actor"):
+        RolloutPlanner(cfg, policy=const)
 
 
 @pytest.mark.parametrize("base", ["planner", "policy"])

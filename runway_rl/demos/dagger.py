@@ -33,12 +33,9 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from runway_rl.demos.dagger_state import DaggerState
 from runway_rl.envs import RunwayConfig, RunwayInspectionEnv
 from runway_rl.guidance import Guidance, make_guidance
-from runway_rl.guidance.rollout import GAIN_EXACT
+from runway_rl.guidance.rollout import GAIN_CAP  # steps (a decisive label's weight cap)
 
 log = logging.getLogger("runway_rl.demos")
-# steps: a decisive label's weight stops growing there (dagger_pretrain); the rollout planner's
-# label_gain is exact up to it (its prune_slack)
-GAIN_CAP = float(GAIN_EXACT)
 OBS, ACTION, ALIVE = ("agents", "observation"), ("agents", "action"), ("agents", "alive")
 
 

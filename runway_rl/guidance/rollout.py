@@ -14,7 +14,7 @@ quads on the planner's command: 1 + 8·Q copies, each flown to the end at every 
 few seconds per step for 256 worlds on one core, where the planner takes ~2 ms), or until it
 is ``prune_slack`` steps behind its world's first finisher: it can no longer be chosen.
 
-With ``policy`` (a trained actor, a TensorDict module reading the observation) the base is
+With ``policy`` (a trained actor built by ``make_actor``; the copies run its MLP) the base is
 that policy instead of the planner: its own command is candidate 0, and it flies the copies
 to the end (``python -m runway_rl.evaluate guidance=rollout run=RUN``): the same one-step
 improvement, over a learned policy.
@@ -36,7 +36,9 @@ from runway_rl.guidance.base import ALIVE, Guidance
 from runway_rl.guidance.planner import CoveragePlanner
 
 ACTION = ("agents", "action")
-GAIN_EXACT = 5  # steps: the default prune_slack, so label_gain is exact up to DAgger's GAIN_CAP
+# steps: the default prune_slack, so label_gain is exact up to it; DAgger's weight on a decisive
+# label stops growing there (demos.dagger_gain_weight)
+GAIN_CAP = 5
 POS, VEL = ("agents", "position"), ("agents", "velocity")
 OBS = ("agents", "observation")
 
@@ -54,37 +56,33 @@ class RolloutPlanner(Guidance):
         cfg: the task.
         margin, backoff, orders, axis_hold: the base planner's (``CoveragePlanner``).
         compact_every: steps between droppings of the finished copies (their cost is known).
-        policy: a deterministic actor as the base instead of the planner (None: the planner).
+        policy: a trained actor (``make_actor``) as the base instead of the planner (None: the
+            planner); the copies run its MLP, bit-equal to the TensorDict actor.
         prune_slack: steps: a copy still flying that many steps after its world's first
             finisher is stopped at the next compaction (it cannot be chosen; its cost then
             reads as not finished), so a candidate after which the base flies on to the end
-            of the episode costs a few steps, not the rest of the episode. The choice is the same as without pruning, and
-            ``label_gain`` exact up to the slack (above it: slack + 1). None: every copy
-            flies to the end.
+            of the episode costs a few steps, not the rest of the episode. The choice is the
+            same as without pruning, and ``label_gain`` exact up to the slack (above it:
+            slack + 1). None: every copy flies to the end.
     """
 
     def __init__(self, cfg: RunwayConfig, margin: float = 0.3, backoff: float = 0.05,
                  orders: str = "all", axis_hold: float = 0.0, compact_every: int = 4,
-                 policy=None, prune_slack: int | None = GAIN_EXACT):
+                 policy=None, prune_slack: int | None = GAIN_CAP):
         super().__init__(cfg)
         if prune_slack is not None and (isinstance(prune_slack, bool) or
                                         not isinstance(prune_slack, int) or prune_slack < 0):
             raise ValueError(f"prune_slack must be an integer >= 0 or None, got {prune_slack!r}")
         self.prune_slack = prune_slack
         self.policy = policy
-        if policy is not None:  # (torchrl only where a policy flies: the planner needs none)
-            from torchrl.envs.utils import ExplorationType, set_exploration_type
-
+        # (MLP, low, high): the actor as a tensor function, so the copies' steps skip the
+        # TensorDict modules' dispatch (~0.5 ms of ~3 ms per step of 9 copies, indoor 1Q on one
+        # core). torchrl only where a policy flies: the planner needs none.
+        self._actor_parts = None
+        if policy is not None:
             from runway_rl.d4pg.networks import policy_parts
 
-            self._deterministic = set_exploration_type(ExplorationType.DETERMINISTIC)
-            # the actor as a tensor function where it is one of ours (make_actor): the copies'
-            # steps then skip the TensorDict modules' dispatch (~0.5 ms of ~3 ms per step of
-            # 9 copies, indoor 1Q on one core); else the module itself
-            try:
-                self._tensor_policy = policy_parts(policy)
-            except (ValueError, TypeError, AttributeError, IndexError):
-                self._tensor_policy = None
+            self._actor_parts = policy_parts(policy)  # (a ValueError if not make_actor's)
         if compact_every < 1:
             raise ValueError(f"compact_every must be >= 1, got {compact_every!r}")
         self.base_kwargs = {"margin": margin, "backoff": backoff, "replan": "step",
@@ -141,15 +139,12 @@ class RolloutPlanner(Guidance):
         return self.base
 
     def _policy_step(self, td: TensorDictBase) -> TensorDictBase:
-        if self._tensor_policy is not None:
-            from runway_rl.d4pg.networks import squash
+        from runway_rl.d4pg.networks import squash
 
-            mlp, low, high = self._tensor_policy
-            with torch.no_grad():
-                td.set(ACTION, squash(mlp(td.get(OBS)), low, high))
-            return td
-        with self._deterministic, torch.no_grad():
-            return self.policy(td)
+        mlp, low, high = self._actor_parts
+        with torch.no_grad():
+            td.set(ACTION, squash(mlp(td.get(OBS)), low, high))
+        return td
 
     def finish_steps(self, td: TensorDictBase, first: torch.Tensor) -> torch.Tensor:
         """Steps [B, K] until every tile is inspected, for each world of td and candidate
@@ -208,8 +203,9 @@ class RolloutPlanner(Guidance):
         cost = self.finish_steps(td, first)
         best = cost.argmin(1)  # the first minimum: the base's own command on ties
         fastest = cost.min(1).values
-        own_cost = cost[:, 0] if self.prune_slack is None else \
-            cost[:, 0].clamp_max(fastest + self.prune_slack + 1)
+        own_cost = cost[:, 0]
+        if self.prune_slack is not None:  # a pruned base reads as slack + 1 steps behind
+            own_cost = own_cost.clamp_max(fastest + self.prune_slack + 1)
         self.label_gain = (own_cost - fastest).float()
         return first[torch.arange(b), best]
 
