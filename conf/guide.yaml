@@ -15,7 +15,7 @@ defaults:
   - _self_
 
 name: indoor1q
-guidance: learned       # learned | planner | greedy | zigzag
+guidance: learned       # learned | planner | greedy | zigzag | rollout (lookahead; with run=: over its policy)
 run: null               # run directory: its policy (learned) and its task (every guidance)
 checkpoint: null        # or a policy.pt file / checkpoint directory
 policy: torch           # torch | onnx (onnxruntime; needs the onnx extra)
@@ -43,6 +43,8 @@ prewarm_ms: 10.0        # wake this early before a tick and keep warming the cac
 gc_between_ticks: true  # Python's garbage collector runs between ticks, never inside one
 log: null               # flight log path; default <hydra run dir>/flight.jsonl
 threads: 1              # torch intra-op threads
+rollout_budget: 0.7     # guidance=rollout: share of a tick (dt / time_scale) its lookahead may take;
+                        # a world none of whose copies finished by then gets the base's command (null: no limit)
 device: cpu
 
 hydra:

@@ -57,7 +57,8 @@ def build(cfg: DictConfig, out_dir: Path | None = None, clock=None):
         env_cfg = env_config(cfg)
     guidance, env_cfg, label = load_guidance(
         cfg.guidance, run=cfg.run, checkpoint=cfg.checkpoint, env_cfg=env_cfg,
-        policy=cfg.policy, onnx_file=cfg.onnx_file, model=cfg.model, threads=cfg.threads)
+        policy=cfg.policy, onnx_file=cfg.onnx_file, model=cfg.model, threads=cfg.threads,
+        rollout_budget=cfg.rollout_budget, time_scale=cfg.time_scale)
     frame = RunwayFrame.from_config(OmegaConf.to_container(cfg.frame))
     host, port = parse_address(cfg.listen, "listen")
     addresses = None if cfg.vehicle_addresses is None else [

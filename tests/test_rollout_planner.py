@@ -313,3 +313,48 @@ def test_prune_slack_must_be_a_whole_number_of_steps_or_none():
     for bad in (-1, 2.5, True):
         with pytest.raises(ValueError, match="prune_slack"):
             RolloutPlanner(_cfg(), prune_slack=bad)
+
+
+class _TickingClock:
+    """perf_counter stand-in: each call is one second later (a budget of b s then runs out
+    after the copies' int(b)-th step, whatever the machine's speed)."""
+
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self):
+        self.t += 1.0
+        return self.t
+
+
+def test_a_budget_cut_sends_the_base_command_where_no_copy_finished(monkeypatch):
+    """A decision out of time before any copy of its world finished sends the base's own
+    command (counted in fallbacks); over whole flights the budgeted lookahead is never
+    slower than the receding planner; an ample budget decides as no budget does."""
+    from runway_rl.guidance import rollout
+
+    cfg, n = _cfg(), 4
+    env = RunwayInspectionEnv(cfg, batch_size=n, seed=11)
+    td = env.reset(TensorDict({"agents": TensorDict(
+        {"position": initial_positions(cfg, n, 11)}, batch_size=(n, 1))}, batch_size=(n,)))
+    ample = RolloutPlanner(cfg, margin=0.3, budget_s=1e6)
+    unlimited = RolloutPlanner(cfg, margin=0.3)
+    assert torch.equal(ample(td.clone()).get(ACTION), unlimited(td.clone()).get(ACTION))
+    assert torch.equal(ample.label_gain, unlimited.label_gain) and ample.fallbacks == 0
+    monkeypatch.setattr(rollout, "perf_counter", _TickingClock())
+    cut = RolloutPlanner(cfg, margin=0.3, budget_s=3.5)  # the copies fly 4 steps
+    # at the start nothing finishes within 4 steps: the receding planner's own command
+    receding = make_guidance("planner", cfg, replan="step", margin=0.3)
+    assert torch.equal(cut(td.clone()).get(ACTION), receding(td.clone()).get(ACTION))
+    assert cut.out_of_time and cut.fallbacks == cut.decisions == n
+    base = _flights(cfg, receding, n=n)
+    mine = _flights(cfg, cut, n=n)
+    assert bool(mine["success"].all())
+    assert bool((mine["solve_time"] <= base["solve_time"] + 1e-6).all())
+    assert 0 < cut.fallbacks < cut.decisions  # the last steps' decisions are exact
+
+
+def test_the_budget_must_be_a_positive_number_of_seconds_or_none():
+    for bad in (0, -1.0, float("nan"), float("inf"), True, "0.1"):
+        with pytest.raises(ValueError, match="budget_s"):
+            RolloutPlanner(_cfg(), budget_s=bad)

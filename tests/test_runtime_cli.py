@@ -104,6 +104,8 @@ def test_flight_log_plots_like_a_simulated_flight(tmp_path):
     (["+experiment=outdoor2q", "guidance=planner", "transport=can"], "transport must be"),
     (["+experiment=outdoor2q", "guidance=planner", "listen=nowhere"], "listen must be"),
     (["+experiment=outdoor2q", "guidance=planner", "vehicles=[1,2,3]"], "one system id per"),
+    (["run=results/indoor1q", "guidance=rollout", "rollout_budget=0"],
+     "rollout_budget must be a finite number > 0"),
 ])
 def test_bad_guide_configs_are_refused_naming_the_key(overrides, words, tmp_path):
     from runway_rl.guide import build
@@ -134,3 +136,18 @@ def test_unknown_keys_fail_at_composition():
 
     with pytest.raises(ConfigCompositionException, match="failure_timout"):
         _compose("guide", ["failure_timout=2"])
+
+
+def test_the_lookahead_at_the_ground_station_gets_its_share_of_the_tick(tmp_path):
+    """guide guidance=rollout: rollout_budget (a share of the tick, dt / time_scale wall s)
+    becomes the lookahead's budget per decision; null leaves it unlimited."""
+    from runway_rl.guide import build
+
+    for extra, want in ((["rollout_budget=0.5", "time_scale=4"], 0.5 * 0.2 / 4),
+                        (["rollout_budget=null"], None)):
+        cfg = _compose("guide", ["run=results/indoor1q", "guidance=rollout", "listen=127.0.0.1:0",
+                                 f"log={tmp_path}/f.jsonl"] + extra)
+        loop, link = build(cfg, tmp_path)
+        link.close()
+        budget = loop.guidance.budget_s
+        assert budget == pytest.approx(want) if want is not None else budget is None

@@ -28,6 +28,9 @@ known.
 
 from __future__ import annotations
 
+import math
+from time import perf_counter
+
 import torch
 from tensordict import TensorDictBase
 
@@ -64,12 +67,26 @@ class RolloutPlanner(Guidance):
             of the episode costs a few steps, not the rest of the episode. The choice is the
             same as without pruning, and ``label_gain`` exact up to the slack (above it:
             slack + 1). None: every copy flies to the end.
+        budget_s: wall-clock seconds a decision may take (None: no limit; the ground station
+            sets one, ``guide rollout_budget``). The copies fly in step, so a world with a
+            finished copy when it runs out has its exact choice; a world none of whose copies
+            has finished gets the base's own command (counted in ``fallbacks``). The flight
+            then depends on the machine's speed: evaluations and lockstep runs set none.
     """
 
     def __init__(self, cfg: RunwayConfig, margin: float = 0.3, backoff: float = 0.05,
                  orders: str = "all", axis_hold: float = 0.0, compact_every: int = 4,
-                 policy=None, prune_slack: int | None = GAIN_CAP):
+                 policy=None, prune_slack: int | None = GAIN_CAP,
+                 budget_s: float | None = None):
         super().__init__(cfg)
+        if budget_s is not None and (isinstance(budget_s, bool) or
+                                     not isinstance(budget_s, (int, float)) or
+                                     not math.isfinite(budget_s) or budget_s <= 0):
+            raise ValueError(f"budget_s must be a number of seconds > 0 or None, got {budget_s!r}")
+        self.budget_s = None if budget_s is None else float(budget_s)
+        self.decisions = 0  # worlds decided so far
+        self.fallbacks = 0  # of which the budget ran out before any of its copies finished
+        self.out_of_time = False  # whether the last decision ran out of its budget
         if prune_slack is not None and (isinstance(prune_slack, bool) or
                                         not isinstance(prune_slack, int) or prune_slack < 0):
             raise ValueError(f"prune_slack must be an integer >= 0 or None, got {prune_slack!r}")
@@ -152,6 +169,8 @@ class RolloutPlanner(Guidance):
         max_steps where it does not finish in the episode, or was pruned: ``prune_slack``)."""
         b, k, q = first.shape[:3]
         n = b * k
+        deadline = None if self.budget_s is None else perf_counter() + self.budget_s
+        self.out_of_time = False
         env = self._copies(td, k)
         last_vel, step0 = env.vel.clone(), env.steps.clone()
         unset = 10 * self.cfg.max_steps
@@ -171,6 +190,9 @@ class RolloutPlanner(Guidance):
                 first_done = cost.view(b, k).min(1).values  # [B] unset while none finished
                 flying &= first_done[idx // k] + self.prune_slack >= t
             if not bool(flying.any()) or int(env.steps.max()) >= self.cfg.max_steps:
+                break
+            if deadline is not None and perf_counter() > deadline:
+                self.out_of_time = True  # unfinished copies read as not finished
                 break
             if planner is None:  # after the candidates: the base planner flies
                 planner = self._base(env, env.history, last_vel)
@@ -203,6 +225,9 @@ class RolloutPlanner(Guidance):
         cost = self.finish_steps(td, first)
         best = cost.argmin(1)  # the first minimum: the base's own command on ties
         fastest = cost.min(1).values
+        self.decisions += b
+        if self.out_of_time:  # no copy finished in time: argmin is 0, the base's own command
+            self.fallbacks += int((fastest == 10 * self.cfg.max_steps).sum())
         own_cost = cost[:, 0]
         if self.prune_slack is not None:  # a pruned base reads as slack + 1 steps behind
             own_cost = own_cost.clamp_max(fastest + self.prune_slack + 1)

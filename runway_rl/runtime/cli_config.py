@@ -55,6 +55,7 @@ class GuideConfig(TrainConfig):
     gc_between_ticks: bool = True  # Python's garbage collection only between ticks
     log: str | None = None  # flight log (default: Hydra run dir / flight.jsonl)
     threads: int = 1  # torch intra-op threads
+    rollout_budget: float | None = 0.7  # share of a tick the lookahead may take (null: none)
 
 
 @dataclass
@@ -117,6 +118,8 @@ def check_guide(cfg) -> None:
         raise ValueError(f"max_steps must be >= 1 (got {cfg.max_steps})")
     if cfg.model not in ("kinematics", "dynamics"):
         raise ValueError(f"model must be kinematics or dynamics (got {cfg.model!r})")
+    if cfg.rollout_budget is not None:
+        _positive(cfg, "rollout_budget")
 
 
 def check_sitl(cfg) -> None:

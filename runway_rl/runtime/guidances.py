@@ -20,7 +20,8 @@ POLICIES = ("torch", "onnx")
 
 def load_guidance(name: str, *, run: str | None = None, checkpoint: str | None = None,
                   env_cfg: RunwayConfig | None = None, policy: str = "torch",
-                  onnx_file: str | None = None, model: str = "dynamics", threads: int = 1):
+                  onnx_file: str | None = None, model: str = "dynamics", threads: int = 1,
+                  rollout_budget: float | None = None, time_scale: float = 1.0):
     """(guidance module, env config, label) — see module docstring.
 
     learned: from ``checkpoint`` or ``run`` (``load_policy``), or from ``onnx_file`` alone;
@@ -29,9 +30,10 @@ def load_guidance(name: str, *, run: str | None = None, checkpoint: str | None =
     rollout: one step of lookahead (``guidance.rollout``) over the torch policy of ``run`` /
     ``checkpoint``, else over the receding planner; its copies fly ``model``. Its ticks are
     slow: indoors (``results/indoor1q``, ``results/indoor2q``) p50 ~60-70 ms, p99 130-160 ms
-    in lockstep, under dt; outdoors (``results/outdoor1q``) p50 ~170 ms, p99 ~370 ms, 40 % of
-    the ticks over dt (RESULTS, "Session 19"), so a 5 Hz loop skips slots there (the loop's
-    overruns); a warning says so.
+    in lockstep, under dt; outdoors (``results/outdoor1q``) p50 ~170 ms, p99 ~370 ms without a
+    limit, 40 % of the ticks over dt (RESULTS, "Session 19"). ``rollout_budget`` (a share of
+    the tick, dt / ``time_scale`` wall s: ``RolloutPlanner(budget_s=)``) caps them; where no
+    copy finished in time the base's own command is sent.
     """
     if name not in NAMES:
         raise ValueError(f"guidance must be one of {list(NAMES)} (got {name!r})")
@@ -74,15 +76,21 @@ def load_guidance(name: str, *, run: str | None = None, checkpoint: str | None =
                              "run=<run dir> for the lookahead over its policy")
         if src is not None and policy != "torch":
             raise ValueError(f"guidance=rollout flies the torch policy (got policy={policy!r})")
-        log.warning("guidance=rollout: a tick flies 1 + 8·Q copies of the world until they finish "
-                    "(indoors p99 ~150 ms; outdoors ~40 % of the ticks over a 5 Hz tick)")
-        if src is None:
-            return RolloutPlanner(env_cfg.replace(dynamics=model)), env_cfg, "rollout"
-        from runway_rl.training.artifacts import load_policy
+        if rollout_budget is None:
+            log.warning("guidance=rollout without a budget: a tick flies 1 + 8·Q copies of the "
+                        "world until they finish (indoors p99 ~150 ms; outdoors ~40 % of the "
+                        "ticks over a 5 Hz tick)")
+        actor = None
+        if src is not None:
+            from runway_rl.training.artifacts import load_policy
 
-        actor, cfg = load_policy(src)
-        return (RolloutPlanner(cfg.replace(dynamics=model), policy=actor.eval()), cfg,
-                f"rollout:torch:{src}")
+            actor, env_cfg = load_policy(src)
+            actor = actor.eval()
+        budget = (None if rollout_budget is None
+                  else float(rollout_budget) * env_cfg.dt / float(time_scale))
+        label = "rollout" if src is None else f"rollout:torch:{src}"
+        return (RolloutPlanner(env_cfg.replace(dynamics=model), policy=actor, budget_s=budget),
+                env_cfg, label)
     if src is not None:
         from runway_rl.training.artifacts import load_policy
 
