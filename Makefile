@@ -8,6 +8,11 @@ STAMP   := $(VENV)/.installed
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
+	# a full disk fails pip halfway with an OSError: say so first (torch with its CUDA
+	# libraries makes the venv ~6.3 GiB)
+	$(BIN)/python -c "import torch" 2>/dev/null || $(BIN)/python -c "import shutil, sys; \
+	free = shutil.disk_usage('$(VENV)').free / 2**30; \
+	sys.exit(0 if free >= 7 else f'make install: $(VENV) needs ~7 GiB (torch 2.14.1 and its CUDA libraries), {free:.1f} GiB free')"
 	# torch first: torchrl 0.14.1's compiled extension is built against exactly this torch (README)
 	$(BIN)/pip install -q torch==2.14.1
 	$(BIN)/pip install -q -e ".[dev,distributed,mavlink,onnx]"
