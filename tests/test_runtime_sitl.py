@@ -5,6 +5,8 @@ rejoin."""
 
 from __future__ import annotations
 
+import json
+
 import pytest
 import torch
 from runtime_support import (
@@ -174,3 +176,23 @@ def test_lookahead_over_a_policy_flies_the_in_process_flight(tmp_path):
         load_guidance("rollout", run="results/indoor1q", policy="onnx")
     with pytest.raises(ValueError, match="needs the task"):
         load_guidance("rollout")
+
+
+def test_the_flight_log_marks_the_lookaheads_decisions_cut_by_its_budget(tmp_path, monkeypatch):
+    """guidance=rollout with a budget, lockstep: the ticks whose decision ran out of it before
+    any copy finished are marked in the flight log and counted in the summary (a clock
+    that advances 1 s per call cuts at the copies' fourth step on any machine)."""
+    from runway_rl.guidance import rollout
+    from runway_rl.runtime.guidances import load_guidance
+
+    ticks = iter(range(1, 10**9))
+    monkeypatch.setattr(rollout, "perf_counter", lambda: float(next(ticks)))
+    guidance, cfg, _ = load_guidance("rollout", run="results/indoor1q", rollout_budget=3.5 / 0.2)
+    assert guidance.budget_s == pytest.approx(3.5)
+    cfg = cfg.replace(dynamics="dynamics")
+    summary, _, _, _ = fly(guidance, cfg, start_of(cfg, 0), tmp_path)
+    assert summary["reason"] == "inspected"
+    lines = [json.loads(x) for x in (tmp_path / "flight.jsonl").read_text().splitlines()[1:]]
+    cut = [r.get("lookahead_cut", False) for r in lines if r.get("cmd") is not None]
+    assert cut[0] and not cut[-1]  # nothing finishes within 4 steps at the start; at the end
+    assert summary["lookahead_cut"] == sum(cut) == guidance.fallbacks > 0

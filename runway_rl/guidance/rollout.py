@@ -84,7 +84,7 @@ class RolloutPlanner(Guidance):
                                      not math.isfinite(budget_s) or budget_s <= 0):
             raise ValueError(f"budget_s must be a number of seconds > 0 or None, got {budget_s!r}")
         self.budget_s = None if budget_s is None else float(budget_s)
-        self.decisions = 0  # worlds decided so far
+        self.decisions = 0  # worlds decided since reset()
         self.fallbacks = 0  # of which the budget ran out before any of its copies finished
         self.out_of_time = False  # whether the last decision ran out of its budget
         if prune_slack is not None and (isinstance(prune_slack, bool) or
@@ -112,6 +112,11 @@ class RolloutPlanner(Guidance):
         # steps [B] by which the last command sent finishes before the planner's own (0 where
         # that is the planner's): DAgger weighs these decisive labels (demos.dagger_gain_weight)
         self.label_gain: torch.Tensor | None = None
+
+    def reset(self) -> None:
+        """Forget every world's state; the decision counters start again."""
+        super().reset()
+        self.decisions = self.fallbacks = 0
 
     # --------------------------------------------------------------- copies
     def _env(self, n: int):
