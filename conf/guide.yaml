@@ -43,7 +43,7 @@ prewarm_ms: 10.0        # wake this early before a tick and keep warming the cac
 gc_between_ticks: true  # Python's garbage collector runs between ticks, never inside one
 log: null               # flight log path; default <hydra run dir>/flight.jsonl
 threads: 1              # torch intra-op threads
-rollout_budget: 0.7     # guidance=rollout: share of a tick (dt / time_scale) its lookahead may take;
+rollout_budget: 0.25    # guidance=rollout: share of a tick (dt / time_scale) its lookahead may take, < 0.5;
                         # a world none of whose copies finished by then gets the base's command (null: no limit)
 device: cpu
 

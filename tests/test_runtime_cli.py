@@ -106,6 +106,8 @@ def test_flight_log_plots_like_a_simulated_flight(tmp_path):
     (["+experiment=outdoor2q", "guidance=planner", "vehicles=[1,2,3]"], "one system id per"),
     (["run=results/indoor1q", "guidance=rollout", "rollout_budget=0"],
      "rollout_budget must be a finite number > 0"),
+    (["run=results/indoor1q", "guidance=rollout", "rollout_budget=0.7"],
+     "rollout_budget must be < 0.5 of a tick"),
 ])
 def test_bad_guide_configs_are_refused_naming_the_key(overrides, words, tmp_path):
     from runway_rl.guide import build
@@ -139,11 +141,11 @@ def test_unknown_keys_fail_at_composition():
 
 
 def test_the_lookahead_at_the_ground_station_gets_its_share_of_the_tick(tmp_path):
-    """guide guidance=rollout: rollout_budget (a share of the tick, dt / time_scale wall s)
-    becomes the lookahead's budget per decision; null leaves it unlimited."""
+    """guide guidance=rollout: rollout_budget (a share of the tick, dt / time_scale wall s;
+    0.25 by default) becomes the lookahead's budget per decision; null leaves it unlimited."""
     from runway_rl.guide import build
 
-    for extra, want in ((["rollout_budget=0.5", "time_scale=4"], 0.5 * 0.2 / 4),
+    for extra, want in ((["time_scale=4"], 0.25 * 0.2 / 4), (["rollout_budget=0.4"], 0.4 * 0.2),
                         (["rollout_budget=null"], None)):
         cfg = _compose("guide", ["run=results/indoor1q", "guidance=rollout", "listen=127.0.0.1:0",
                                  f"log={tmp_path}/f.jsonl"] + extra)

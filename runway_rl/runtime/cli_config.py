@@ -55,7 +55,7 @@ class GuideConfig(TrainConfig):
     gc_between_ticks: bool = True  # Python's garbage collection only between ticks
     log: str | None = None  # flight log (default: Hydra run dir / flight.jsonl)
     threads: int = 1  # torch intra-op threads
-    rollout_budget: float | None = 0.7  # share of a tick the lookahead may take (null: none)
+    rollout_budget: float | None = 0.25  # share of a tick the lookahead may take, < 0.5 (null: none)
 
 
 @dataclass
@@ -120,6 +120,11 @@ def check_guide(cfg) -> None:
         raise ValueError(f"model must be kinematics or dynamics (got {cfg.model!r})")
     if cfg.rollout_budget is not None:
         _positive(cfg, "rollout_budget")
+        if cfg.rollout_budget >= 0.5:
+            # measured in real time against SITL: 0.4 left a tile at max_steps outdoors, 0.7
+            # flew the quad off the area (RESULTS, "Session 20")
+            raise ValueError(f"rollout_budget must be < 0.5 of a tick (got {cfg.rollout_budget}): "
+                             "a later command reaches the vehicles after their next step")
 
 
 def check_sitl(cfg) -> None:
