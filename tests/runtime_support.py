@@ -146,3 +146,15 @@ def learned_world(n: int = 16) -> int:
             return w
     raise AssertionError(f"the committed policy finishes none of the first {n} worlds "
                          "with and without the failure")
+
+
+class TickingClock:
+    """perf_counter stand-in: each call is one second later (a budget of b s then runs out
+    after the lookahead's copies' int(b)-th step, whatever the machine's speed)."""
+
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self):
+        self.t += 1.0
+        return self.t

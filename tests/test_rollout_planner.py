@@ -5,6 +5,7 @@ does not ask the teacher."""
 
 import pytest
 import torch
+from runtime_support import TickingClock
 from tensordict import TensorDict
 
 from runway_rl.envs import RunwayInspectionEnv, preset
@@ -315,18 +316,6 @@ def test_prune_slack_must_be_a_whole_number_of_steps_or_none():
             RolloutPlanner(_cfg(), prune_slack=bad)
 
 
-class _TickingClock:
-    """perf_counter stand-in: each call is one second later (a budget of b s then runs out
-    after the copies' int(b)-th step, whatever the machine's speed)."""
-
-    def __init__(self):
-        self.t = 0.0
-
-    def __call__(self):
-        self.t += 1.0
-        return self.t
-
-
 def test_a_budget_cut_sends_the_base_command_where_no_copy_finished(monkeypatch):
     """A decision out of time before any copy of its world finished sends the base's own
     command (counted in fallbacks); over whole flights the budgeted lookahead is never
@@ -341,7 +330,7 @@ def test_a_budget_cut_sends_the_base_command_where_no_copy_finished(monkeypatch)
     unlimited = RolloutPlanner(cfg, margin=0.3)
     assert torch.equal(ample(td.clone()).get(ACTION), unlimited(td.clone()).get(ACTION))
     assert torch.equal(ample.label_gain, unlimited.label_gain) and ample.fallbacks == 0
-    monkeypatch.setattr(rollout, "perf_counter", _TickingClock())
+    monkeypatch.setattr(rollout, "perf_counter", TickingClock())
     cut = RolloutPlanner(cfg, margin=0.3, budget_s=3.5)  # the copies fly 4 steps
     # at the start nothing finishes within 4 steps: the receding planner's own command
     receding = make_guidance("planner", cfg, replan="step", margin=0.3)

@@ -12,6 +12,7 @@ import torch
 from runtime_support import (
     FAIL_AT,
     TIMEOUT,
+    TickingClock,
     fly,
     inspect_times_equal,
     learned_world,
@@ -185,8 +186,7 @@ def test_the_flight_log_marks_the_lookaheads_decisions_cut_by_its_budget(tmp_pat
     from runway_rl.guidance import rollout
     from runway_rl.runtime.guidances import load_guidance
 
-    ticks = iter(range(1, 10**9))
-    monkeypatch.setattr(rollout, "perf_counter", lambda: float(next(ticks)))
+    monkeypatch.setattr(rollout, "perf_counter", TickingClock())
     guidance, cfg, _ = load_guidance("rollout", run="results/indoor1q", rollout_budget=3.5 / 0.2)
     assert guidance.budget_s == pytest.approx(3.5)
     cfg = cfg.replace(dynamics="dynamics")

@@ -84,8 +84,10 @@ class RolloutPlanner(Guidance):
                                      not math.isfinite(budget_s) or budget_s <= 0):
             raise ValueError(f"budget_s must be a number of seconds > 0 or None, got {budget_s!r}")
         self.budget_s = None if budget_s is None else float(budget_s)
+        self.unset = 10 * cfg.max_steps  # steps: the cost of a copy that did not finish
         self.decisions = 0  # worlds decided since reset()
         self.fallbacks = 0  # of which the budget ran out before any of its copies finished
+        self.last_fallbacks = 0  # of them, in the last decision
         self.out_of_time = False  # whether the last decision ran out of its budget
         if prune_slack is not None and (isinstance(prune_slack, bool) or
                                         not isinstance(prune_slack, int) or prune_slack < 0):
@@ -95,11 +97,12 @@ class RolloutPlanner(Guidance):
         # (MLP, low, high): the actor as a tensor function, so the copies' steps skip the
         # TensorDict modules' dispatch (~0.5 ms of ~3 ms per step of 9 copies, indoor 1Q on one
         # core). torchrl only where a policy flies: the planner needs none.
-        self._actor_parts = None
+        self._actor_parts = self._squash = None
         if policy is not None:
-            from runway_rl.d4pg.networks import policy_parts
+            from runway_rl.d4pg.networks import policy_parts, squash
 
             self._actor_parts = policy_parts(policy)  # (a ValueError if not make_actor's)
+            self._squash = squash
         if compact_every < 1:
             raise ValueError(f"compact_every must be >= 1, got {compact_every!r}")
         self.base_kwargs = {"margin": margin, "backoff": backoff, "replan": "step",
@@ -116,7 +119,15 @@ class RolloutPlanner(Guidance):
     def reset(self) -> None:
         """Forget every world's state; the decision counters start again."""
         super().reset()
-        self.decisions = self.fallbacks = 0
+        self.decisions = self.fallbacks = self.last_fallbacks = 0
+
+    def tick_record(self) -> dict:
+        """The ground station's flight-log fields of the last decision (``runtime.loop``)."""
+        return {"lookahead_cut": True} if self.last_fallbacks else {}
+
+    def summary_record(self) -> dict:
+        """The ground station's summary fields: decisions out of budget, with one."""
+        return {} if self.budget_s is None else {"lookahead_cut": self.fallbacks}
 
     # --------------------------------------------------------------- copies
     def _env(self, n: int):
@@ -161,11 +172,9 @@ class RolloutPlanner(Guidance):
         return self.base
 
     def _policy_step(self, td: TensorDictBase) -> TensorDictBase:
-        from runway_rl.d4pg.networks import squash
-
         mlp, low, high = self._actor_parts
         with torch.no_grad():
-            td.set(ACTION, squash(mlp(td.get(OBS)), low, high))
+            td.set(ACTION, self._squash(mlp(td.get(OBS)), low, high))
         return td
 
     def finish_steps(self, td: TensorDictBase, first: torch.Tensor) -> torch.Tensor:
@@ -178,7 +187,7 @@ class RolloutPlanner(Guidance):
         self.out_of_time = False
         env = self._copies(td, k)
         last_vel, step0 = env.vel.clone(), env.steps.clone()
-        unset = 10 * self.cfg.max_steps
+        unset = self.unset
         cost = torch.full((n,), unset, dtype=torch.long)
         out = env._output(reward=None)
         out.set(ACTION, first.reshape(n, q, 2))
@@ -231,8 +240,9 @@ class RolloutPlanner(Guidance):
         best = cost.argmin(1)  # the first minimum: the base's own command on ties
         fastest = cost.min(1).values
         self.decisions += b
-        if self.out_of_time:  # no copy finished in time: argmin is 0, the base's own command
-            self.fallbacks += int((fastest == 10 * self.cfg.max_steps).sum())
+        # no copy finished in time: argmin is 0, the base's own command
+        self.last_fallbacks = int((fastest == self.unset).sum()) if self.out_of_time else 0
+        self.fallbacks += self.last_fallbacks
         own_cost = cost[:, 0]
         if self.prune_slack is not None:  # a pruned base reads as slack + 1 steps behind
             own_cost = own_cost.clamp_max(fastest + self.prune_slack + 1)

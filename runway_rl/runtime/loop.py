@@ -26,9 +26,9 @@ each tick and everything every 100 ticks, outside the tick, so a collection neve
 inside a decision; on the way out the collector is as it was. Decision
 latency per tick (receive -> observation -> policy -> send, wall seconds from
 ``time.perf_counter``) and tick jitter (wall s late) go to the flight log (with the tick's
-CPU time, ``time.thread_time``) and ``latencies`` / ``jitters``. A lookahead with a budget
-(``guide rollout_budget``) marks the ticks whose decision ran out of it (``lookahead_cut``:
-the base's own command was sent) and counts them in the summary.
+CPU time, ``time.thread_time``) and ``latencies`` / ``jitters``. A guidance with
+``tick_record()`` / ``summary_record()`` adds their fields to a decision's record / the
+summary (the lookahead: ``lookahead_cut``, a decision out of its budget).
 """
 
 from __future__ import annotations
@@ -92,6 +92,9 @@ class GuidanceLoop:
         self._last_state = None  # (pos, vel, alive) of the last tick, for the warm-up
         # a trained policy reads the observation alone: its tensor function, no TensorDict
         self._act = observation_policy(guidance)
+        # a guidance's own flight-log and summary fields (the lookahead's budget cuts)
+        self._tick_record = getattr(guidance, "tick_record", None)
+        self._summary_record = getattr(guidance, "summary_record", None)
         self.addresses = addresses
         self._warm_link = getattr(link, "warm", None)  # optional in a GroundLink
         self.obs = ObservationBuilder(env_cfg)
@@ -177,7 +180,6 @@ class GuidanceLoop:
         if self.finished:
             return None
         t0, c0 = time.perf_counter(), time.thread_time()
-        cut = False  # guidance=rollout: its decision ran out of budget (the base's command)
         now = self.clock.now()
         sched = now if scheduled is None else scheduled
         fleet = self.fleet
@@ -240,10 +242,8 @@ class GuidanceLoop:
                 if self._act is not None:
                     out = self._act(inp)
                 else:
-                    cuts0 = getattr(self.guidance, "fallbacks", 0)  # the lookahead's budget
                     with self._deterministic:
                         out = self.guidance(inp).get(ACTION)
-                    cut = getattr(self.guidance, "fallbacks", 0) > cuts0
                 cmd = self._clip(out)
                 t_pol = time.perf_counter()
                 sent = self._send(cmd, alive_l, now)
@@ -257,8 +257,8 @@ class GuidanceLoop:
             self.latencies.append(latency)
         rec = self._record(pos_o, vel_o, cmd, sent, new_tiles, len(received), bad0, latency, jitter,
                            (t_rx - t0, t_obs - t_rx, t_pol - t_obs, t_end - t_pol), cpu)
-        if cut:
-            rec["lookahead_cut"] = True
+        if cmd is not None and self._tick_record is not None:
+            rec.update(self._tick_record())
         if self.flight_log is not None:
             self.flight_log.tick(rec)
         if self.finished:
@@ -443,8 +443,7 @@ class GuidanceLoop:
                            "max": lat[-1] * 1e3 if lat else None, "n": len(lat)},
             "jitter_ms": {"p50": pct(jit, 50), "p99": pct(jit, 99),
                           "max": jit[-1] * 1e3 if jit else None},
-        } | ({"lookahead_cut": self.guidance.fallbacks}  # decisions out of budget
-             if getattr(self.guidance, "budget_s", None) is not None else {})
+        } | (self._summary_record() if self._summary_record is not None else {})
 
 
 
