@@ -36,9 +36,10 @@ def start_of(cfg, world: int) -> torch.Tensor:
 
 
 def fly(guidance, cfg, start, tmp_path, *, transport="json", failures=(), faults=None,
-        frame=None, name="flight", on_tick=None, max_ticks=None, **loop_kw):
+        frame=None, name="flight", on_tick=None, max_ticks=None, stalls=(), **loop_kw):
     """Lockstep flight of ``guidance`` (runtime) and the dynamics env (SITL) over UDP on
-    127.0.0.1; on_tick(k, loop, vehicles) runs after the states of tick k went out.
+    127.0.0.1; on_tick(k, loop, vehicles) runs after the states of tick k went out; after
+    the ticks in ``stalls`` the vehicles neither step nor publish.
     Returns (summary, Flight read back from the log, vehicles, loop)."""
     clock = ManualClock()
     link = make_ground_link(transport)
@@ -49,7 +50,8 @@ def fly(guidance, cfg, start, tmp_path, *, transport="json", failures=(), faults
                            failures=failures, faults=faults, frame=frame)
     hook = None if on_tick is None else (lambda k: on_tick(k, loop, vehicles))
     try:
-        summary = fly_lockstep(loop, vehicles, clock, max_ticks=max_ticks, on_tick=hook)
+        summary = fly_lockstep(loop, vehicles, clock, max_ticks=max_ticks, on_tick=hook,
+                               stalls=stalls)
     finally:
         link.close()
         vehicles.close()

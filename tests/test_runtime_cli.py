@@ -108,6 +108,8 @@ def test_flight_log_plots_like_a_simulated_flight(tmp_path):
      "rollout_budget must be a finite number > 0"),
     (["run=results/indoor1q", "guidance=rollout", "rollout_budget=0.7"],
      "rollout_budget must be < 0.5 of a tick"),
+    (["+experiment=outdoor2q", "guidance=planner", "no_new_state=guess"],
+     "no_new_state must be keep or decide"),
 ])
 def test_bad_guide_configs_are_refused_naming_the_key(overrides, words, tmp_path):
     from runway_rl.guide import build

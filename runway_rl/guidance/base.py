@@ -110,6 +110,14 @@ class Guidance(TensorDictModuleBase):
             done = done | (hits & alive.view(b, -1, 1, 1, 1)).flatten(1, 2).any(dim=1)
         return ~done.reshape(b, -1)
 
+    def flew_again(self, quad: int) -> None:
+        """Quad ``quad``'s vehicle flew its last command for one more step than this
+        guidance decided (a ground station that lost a state and kept the command): shift
+        it into the delay line once more, in every world (B = 1 at a ground station)."""
+        if self.cfg.delay_steps > 0 and self._batch is not None:
+            h = self.history[:, quad]
+            self.history[:, quad] = torch.cat([h[:, 1:], h[:, -1:]], dim=1)
+
     # ---------------------------------------------------------------- forward
     def control(self, td: TensorDictBase, pos: torch.Tensor, vel: torch.Tensor,
                 path: torch.Tensor, fresh: torch.Tensor) -> torch.Tensor:

@@ -46,6 +46,7 @@ class GuideConfig(TrainConfig):
     failure_timeout: float = 1.0  # s of silence that fails a quad
     stale_after: float = 0.5  # s of transit delay beyond which a state is stale
     rejoin: bool = False  # a failed quad that comes back flies again
+    no_new_state: str = "keep"  # keep | decide: a quad with no new state since the last tick
     start_timeout: float = 30.0  # s after the first quad is heard to wait for the others
     limits: LimitsConfig = field(default_factory=LimitsConfig)
     time_scale: float = 1.0  # mission seconds per wall second (1: real time)
@@ -116,6 +117,8 @@ def check_guide(cfg) -> None:
         raise ValueError(f"hold_repeats must be >= 1 (got {cfg.hold_repeats})")
     if cfg.max_steps is not None and cfg.max_steps < 1:
         raise ValueError(f"max_steps must be >= 1 (got {cfg.max_steps})")
+    if cfg.no_new_state not in ("keep", "decide"):
+        raise ValueError(f"no_new_state must be keep or decide (got {cfg.no_new_state!r})")
     if cfg.model not in ("kinematics", "dynamics"):
         raise ValueError(f"model must be kinematics or dynamics (got {cfg.model!r})")
     if cfg.rollout_budget is not None:

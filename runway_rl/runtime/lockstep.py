@@ -7,6 +7,9 @@ dt per tick, so a flight is reproducible to the bit and takes CPU time only:
     repeat: vehicles.pump(); loop.tick(); vehicles.step(); clock.advance(dt);
             vehicles.publish()
 
+(``stalls``: after these ticks the vehicles neither step nor publish, as a real-time SITL
+whose steps move later leaves the ground station one tick without a new state.)
+
 Per tick the ground station decides on the states published at the tick's time and the
 vehicles apply the command before their next step, as the in-process evaluation does
 (``evaluation.harness``), so without faults the two fly the same flight.
@@ -14,7 +17,7 @@ vehicles apply the command before their next step, as the in-process evaluation 
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 
 from runway_rl.runtime.clock import ManualClock
 from runway_rl.runtime.loop import GuidanceLoop
@@ -23,12 +26,14 @@ from runway_rl.runtime.sim_vehicles import SimVehicles
 
 def fly_lockstep(loop: GuidanceLoop, vehicles: SimVehicles, clock: ManualClock,
                  max_ticks: int | None = None,
-                 on_tick: Callable[[int], None] | None = None) -> dict:
+                 on_tick: Callable[[int], None] | None = None,
+                 stalls: Collection[int] = ()) -> dict:
     """Fly until the loop ends (or ``max_ticks``); returns the loop's summary.
 
     on_tick(k) runs after the vehicles published the states for tick k (e.g. to inject
-    extra packets). The loop holds every quad at the end, even on an exception; the
-    vehicles read those holds before this returns.
+    extra packets, or to read them off the link: lost states). After each tick in
+    ``stalls`` the vehicles neither step nor publish. The loop holds every quad at the end,
+    even on an exception; the vehicles read those holds before this returns.
     """
     if not isinstance(clock, ManualClock):
         raise TypeError("fly_lockstep needs a ManualClock")
@@ -42,9 +47,12 @@ def fly_lockstep(loop: GuidanceLoop, vehicles: SimVehicles, clock: ManualClock,
             loop.tick()
             if loop.finished:
                 break
-            vehicles.step()
+            stall = k in stalls
+            if not stall:
+                vehicles.step()
             clock.advance(loop.dt)
-            vehicles.publish()
+            if not stall:
+                vehicles.publish()
     finally:
         loop.finish()
         vehicles.take_setpoints()  # the vehicles take the holds

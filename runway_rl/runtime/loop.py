@@ -5,7 +5,14 @@ detect failures, mark the tiles swept since the last tick (``TileMap``), build t
 observation TensorDict (``ObservationBuilder``), run the guidance, clip its commands to
 ±accel_max (NaN/inf become 0, counted), and send each working quad its acceleration setpoint
 (NED); quads that came back but do not rejoin get a hold. Then the own last D commands per
-quad shift (the action history of the observation). The mission starts at the first tick
+quad shift (the action history of the observation). A working quad with no new state since
+the last decision (a late or lost state, a vehicle that stalled) is sent its last command again
+and its history does not shift (``no_new_state="keep"``, default): deciding again on the same
+state would shift a command into the history that the vehicle may never fly, and a vehicle that
+takes the latest setpoint at its step loses the one before. When its next state comes, the
+vehicle's clock (``time_boot_ms``) says how many steps it flew meanwhile; each step the
+history has not counted gets the kept command. ``no_new_state="decide"`` decides on the repeated
+state as on any other. The mission starts at the first tick
 that has heard every quad (or ``start_timeout`` s after the first quad was heard; the
 missing quads start failed); "step_count" counts dt slots since then, so the classical
 guidances reset at the first tick. It ends when every tile is inspected ("inspected"), at
@@ -51,6 +58,7 @@ from runway_rl.runtime.transport import TYPE_MASK_ACCEL, TYPE_MASK_HOLD, GroundL
 
 log = logging.getLogger("runway_rl.runtime")
 ACTION = ("agents", "action")
+NO_NEW_STATE = ("keep", "decide")  # a working quad with no new state at a tick
 _EPS = 1e-6  # s: slack on clock comparisons (sums of dt in float)
 
 
@@ -66,7 +74,8 @@ class GuidanceLoop:
     def __init__(self, guidance, env_cfg: RunwayConfig, link: GroundLink, fleet: FleetState,
                  clock, flight_log: FlightLog | None = None, *, start_timeout: float = 30.0,
                  max_steps: int | None = None, hold_repeats: int = 3, addresses=None,
-                 prewarm_ms: float = 10.0, gc_between_ticks: bool = True):
+                 prewarm_ms: float = 10.0, gc_between_ticks: bool = True,
+                 no_new_state: str = "keep"):
         if len(fleet.quads) != env_cfg.n_agents:
             raise ValueError(f"the fleet has {len(fleet.quads)} quads but the task has "
                              f"n_agents={env_cfg.n_agents}")
@@ -83,6 +92,10 @@ class GuidanceLoop:
             raise ValueError(f"prewarm_ms must lie in [0, dt) (got {prewarm_ms!r})")
         self.prewarm = prewarm_ms / 1e3
         self.gc_between_ticks = bool(gc_between_ticks)
+        if no_new_state not in NO_NEW_STATE:
+            raise ValueError(f"no_new_state must be one of {list(NO_NEW_STATE)} "
+                             f"(got {no_new_state!r})")
+        self.keep_on_no_state = no_new_state == "keep"
         # a pure policy (a trained actor) may be run again on the last input; the
         # baselines keep state between calls and are not
         from runway_rl.guidance.base import Guidance
@@ -95,6 +108,7 @@ class GuidanceLoop:
         # a guidance's own flight-log and summary fields (the lookahead's budget cuts)
         self._tick_record = getattr(guidance, "tick_record", None)
         self._summary_record = getattr(guidance, "summary_record", None)
+        self._flew_again = None if self._pure else guidance.flew_again
         self.addresses = addresses
         self._warm_link = getattr(link, "warm", None)  # optional in a GroundLink
         self.obs = ObservationBuilder(env_cfg)
@@ -104,6 +118,11 @@ class GuidanceLoop:
         self._hist = [[0.0] * (2 * d) for _ in range(q)]
         self.history = torch.zeros(q, d, 2)
         self.last_cmd = [[0.0, 0.0] for _ in range(q)]  # [Q][2] m/s²
+        # per quad: vehicle time (ms) of the state its last decision read (None: none yet),
+        # and the commands shifted into its history since then
+        self._read_ms: list[int | None] = [None] * q
+        self._shifted = [0] * q
+        self.kept = 0  # quad-ticks that kept the last command for want of a new state
         self._a32 = float(torch.tensor(env_cfg.accel_max, dtype=torch.float32))  # the bound
         self.prev_pos = torch.zeros(q, 2)
         self.prev_alive = [False] * q
@@ -209,6 +228,14 @@ class GuidanceLoop:
                     self._hist[qd.index] = [0.0] * len(self._hist[qd.index])
                     self.history = self._history_tensor()
                     self.failure_step[qd.index] = -1
+                    self._read_ms[qd.index] = None
+            stale = self._no_new_state(alive_l) if self.keep_on_no_state else None
+            keep = stale
+            if stale and not self._pure and len(stale) < sum(alive_l):
+                # a baseline mirrors the commands it decided: it decides for every quad,
+                # or (no working quad has a new state) is not asked at all
+                keep = []
+            self.kept += len(keep or ())
             for i, (was, ok) in enumerate(zip(self.prev_alive, alive_l, strict=True)):
                 if not ok and (was or self.step == 0):
                     self.failure_step[i] = self.step
@@ -239,15 +266,24 @@ class GuidanceLoop:
             if not self.finished:
                 if self._pure:
                     self._last_input = inp
-                if self._act is not None:
-                    out = self._act(inp)
+                if keep and len(keep) == sum(alive_l):  # nothing new: the last commands
+                    cmd = [list(c) for c in self.last_cmd]
                 else:
-                    with self._deterministic:
-                        out = self.guidance(inp).get(ACTION)
-                cmd = self._clip(out)
+                    if self._act is not None:
+                        out = self._act(inp)
+                    else:
+                        with self._deterministic:
+                            out = self.guidance(inp).get(ACTION)
+                    cmd = self._clip(out)
+                    for i in keep or ():
+                        cmd[i] = self.last_cmd[i]
                 t_pol = time.perf_counter()
                 sent = self._send(cmd, alive_l, now)
-                self._push_history(cmd)
+                self._push_history(cmd, keep)
+                if stale is not None:
+                    for i, qd in enumerate(fleet.quads):
+                        if i not in stale:  # decided on a new state
+                            self._read_ms[i], self._shifted[i] = qd.time_ms, 1
             self.prev_pos = pos if all(alive_l) else torch.where(
                 torch.tensor(alive_l).view(-1, 1), pos, self.obs.park)
         self.prev_alive = alive_l
@@ -257,6 +293,7 @@ class GuidanceLoop:
             self.latencies.append(latency)
         rec = self._record(pos_o, vel_o, cmd, sent, new_tiles, len(received), bad0, latency, jitter,
                            (t_rx - t0, t_obs - t_rx, t_pol - t_obs, t_end - t_pol), cpu)
+        rec["kept"] = list(keep) if keep and cmd is not None else []
         if cmd is not None and self._tick_record is not None:
             rec.update(self._tick_record())
         if self.flight_log is not None:
@@ -286,12 +323,46 @@ class GuidanceLoop:
             cmd = [[v if math.isfinite(v) else 0.0 for v in c] for c in cmd]
         return [[min(a, max(-a, x)), min(a, max(-a, y))] for x, y in cmd]
 
-    def _push_history(self, cmd: list) -> None:
-        """Shift cmd [Q][2] m/s² into the own last D commands (oldest first)."""
+    def _no_new_state(self, alive: list) -> list[int]:
+        """The working quads with no new state since the last decision on a new one. For
+        the others, the steps their vehicle flew since that state (by its clock) and the
+        history has not counted get the last command."""
+        keep = []
+        dt_ms = 1e3 * self.dt
+        for i, qd in enumerate(self.fleet.quads):
+            read = self._read_ms[i]
+            if not alive[i] or read is None:
+                continue
+            if qd.time_ms == read:
+                keep.append(i)
+                continue
+            for _ in range(round((qd.time_ms - read) / dt_ms) - self._shifted[i]):
+                self._push_quad(i, self.last_cmd[i])
+                if self._flew_again is not None:  # a baseline's own delay line too
+                    self._flew_again(i)
+        return keep
+
+    def _push_history(self, cmd: list, keep=None) -> None:
+        """Shift cmd [Q][2] m/s² into the own last D commands (oldest first), but for the
+        quads in ``keep`` (which keep their last command and history)."""
+        if keep:
+            for i, c in enumerate(cmd):
+                if i not in keep:
+                    self._push_quad(i, c)
+            return
         if self.cfg.delay_steps > 0:
             self._hist = [h[2:] + c for h, c in zip(self._hist, cmd, strict=True)]
             self.history = self._history_tensor()
         self.last_cmd = cmd
+        self._shifted = [n + 1 for n in self._shifted]
+
+    def _push_quad(self, i: int, c: list) -> None:
+        """Shift quad i's command c [2] m/s² into its own last D commands."""
+        if self.cfg.delay_steps > 0:
+            self._hist[i] = self._hist[i][2:] + list(c)
+            self.history = self._history_tensor()
+        self.last_cmd = [list(c) if j == i else v for j, v in enumerate(self.last_cmd)]
+        self._shifted[i] += 1
 
     def _history_tensor(self) -> torch.Tensor:
         q, d = self.cfg.n_agents, self.cfg.delay_steps
@@ -439,6 +510,7 @@ class GuidanceLoop:
                          for qd in fleet.quads if qd.status == FAILED],
             **fleet.counters(), "ignored": int(getattr(self.link, "ignored", 0)),
             "bad_commands": self.bad_commands, "overruns": self.overruns,
+            "kept_for_no_new_state": self.kept,
             "latency_ms": {"p50": pct(lat, 50), "p99": pct(lat, 99),
                            "max": lat[-1] * 1e3 if lat else None, "n": len(lat)},
             "jitter_ms": {"p50": pct(jit, 50), "p99": pct(jit, 99),
@@ -468,4 +540,4 @@ def make_loop(guidance, env_cfg: RunwayConfig, link: GroundLink, clock, *, sysid
     fleet = FleetState(sysids, frame or RunwayFrame(), limits, failure_timeout, stale_after,
                        rejoin)
     return GuidanceLoop(guidance, env_cfg, link, fleet, clock, flight_log, **loop_kw)
-__all__ = ["GuidanceLoop", "make_loop"]
+__all__ = ["NO_NEW_STATE", "GuidanceLoop", "make_loop"]

@@ -101,6 +101,15 @@ class ScriptedFailure:
         return cls(int(items[0]), float(items[1]), mode)
 
 
+def phase_shift(to_step: float, dt: float) -> float:
+    """How far (s) to move the next step, due ``to_step`` s after the last setpoint
+    arrived, so that the setpoints arrive mid-step: later by dt/2 when it arrived just
+    before the step (the step still takes it), earlier by dt/2 when it arrived just after the
+    last one. Later in that case would leave the ground station's next tick without a new
+    state, and the step would take that tick's setpoint in place of this one."""
+    return dt / 2 if to_step < dt / 2 else -dt / 2
+
+
 class SimVehicles:
     """The dynamics env as UDP vehicles (see module docstring).
 
@@ -273,8 +282,8 @@ class SimVehicles:
         Phase: a real vehicle takes a setpoint whenever it arrives; these step every dt.
         When the setpoints keep arriving within dt/4 of a step (3 ticks running), whether
         one makes that step or the next is left to scheduling jitter, so the steps move by
-        dt/2 (``phase_shifts`` counts it): the setpoints then arrive mid-step, as the
-        in-process evaluation has it.
+        dt/2 (``phase_shift``; ``phase_shifts`` counts it): the setpoints then arrive
+        mid-step, as the in-process evaluation has it.
         """
         clock, dt = self.clock, self.dt
         poll, guard = dt / 20, dt / 4
@@ -296,10 +305,12 @@ class SimVehicles:
                 to_step = t_next - seen  # s until the next step
                 near = near + 1 if min(to_step, dt - to_step) < guard else 0
                 if near >= 3:
-                    t_next += dt / 2
+                    shift = phase_shift(to_step, dt)
+                    t_next += shift
                     near = 0
                     self.phase_shifts += 1
-                    log.info("setpoints arrive at the steps: steps moved by dt/2")
+                    log.info("setpoints arrive at the steps: steps moved %s by dt/2",
+                             "later" if shift > 0 else "earlier")
         return self.truth()
 
     def close(self) -> None:
@@ -307,4 +318,4 @@ class SimVehicles:
             link.close()
 
 
-__all__ = ["FAILURE_MODES", "LinkFaults", "ScriptedFailure", "SimVehicles"]
+__all__ = ["FAILURE_MODES", "LinkFaults", "ScriptedFailure", "SimVehicles", "phase_shift"]

@@ -1,0 +1,103 @@
+"""What one tick without a new state costs a flight at the ground station: lockstep flights
+(manual clock, JSON over 127.0.0.1) of evaluation worlds, with the vehicles stalled for one
+step after tick K (no step, no state: what a real-time SITL whose steps move later does) or
+the states of tick K lost on the way, under ``guide no_new_state=keep`` and ``=decide``.
+
+    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/guide_missed_state.py --run results/indoor1q --worlds 32 --out FILE
+
+Prints, per guidance, event and mode, the solve times (s, mean and worst increase over the
+undisturbed flight of the same world) and how many flights finished. Deterministic: the
+flights take CPU time only, so the numbers do not depend on the machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from guide_latency import machine  # (same folder)
+
+EVENTS = ("none", "stall@2", "stall@10", "lost@2", "lost@10")
+
+
+def parse() -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--run", default="results/indoor1q", help="the trained policy (and task)")
+    p.add_argument("--guidances", nargs="+", default=["learned", "planner"])
+    p.add_argument("--worlds", type=int, default=32, help="evaluation worlds 0..N-1 (eval.seed)")
+    p.add_argument("--core", type=int, default=1, help="CPU core to pin to (-1: no pinning)")
+    p.add_argument("--out", type=Path, default=None, help="write the JSON record here")
+    return p.parse_args()
+
+
+def fly_world(guidance, cfg, world: int, event: str, mode: str) -> float | None:
+    """Solve time (s; None if unfinished) of one lockstep flight with ``event``."""
+    from runway_rl.evaluation.initial_conditions import initial_positions
+    from runway_rl.runtime.clock import ManualClock
+    from runway_rl.runtime.lockstep import fly_lockstep
+    from runway_rl.runtime.loop import make_loop
+    from runway_rl.runtime.sim_vehicles import SimVehicles
+    from runway_rl.runtime.transport import make_ground_link
+    from runway_rl.training.schema import EvalConfig
+
+    start = initial_positions(cfg, world + 1, EvalConfig.seed)[world]
+    kind, _, at = event.partition("@")
+    k = int(at) if at else -1
+    clock, link = ManualClock(), make_ground_link("json")
+    loop = make_loop(guidance, cfg, link, clock, no_new_state=mode)
+    vehicles = SimVehicles(cfg, link.address, start, clock, transport="json")
+
+    def lose(tick: int) -> None:  # the states of tick k never reach the ground station
+        if kind == "lost" and tick == k:
+            link.receive()
+
+    try:
+        summary = fly_lockstep(loop, vehicles, clock, on_tick=lose,
+                               stalls={k} if kind == "stall" else ())
+    finally:
+        link.close()
+        vehicles.close()
+    return summary["solve_time"]
+
+
+def main() -> None:
+    args = parse()
+    if args.core >= 0:
+        os.sched_setaffinity(0, {args.core})
+    import torch
+
+    torch.set_num_threads(1)
+    from runway_rl.runtime.guidances import load_guidance
+
+    record = {"machine": machine(), "run": args.run, "worlds": args.worlds, "results": {}}
+    for name in args.guidances:
+        guidance, cfg, label = load_guidance(name, run=args.run)
+        cfg = cfg.replace(dynamics="dynamics")
+        base = [fly_world(guidance, cfg, w, "none", "keep") for w in range(args.worlds)]
+        for event in EVENTS:
+            for mode in ("keep", "decide") if event != "none" else ("keep",):
+                times = base if event == "none" else [
+                    fly_world(guidance, cfg, w, event, mode) for w in range(args.worlds)]
+                done = [(t, b) for t, b in zip(times, base, strict=True)
+                        if t is not None and b is not None]
+                extra = [t - b for t, b in done]
+                row = {"solve_s": times, "finished": sum(t is not None for t in times),
+                       "mean_s": statistics.fmean(t for t, _ in done) if done else None,
+                       "mean_extra_s": statistics.fmean(extra) if extra else None,
+                       "max_extra_s": max(extra) if extra else None}
+                record["results"][f"{label}|{event}|{mode}"] = row
+                print(f"{label:32s} {event:9s} {mode:6s} finished {row['finished']}/{args.worlds}"
+                      f"  mean {row['mean_s']:.2f} s  extra mean {row['mean_extra_s']:+.2f}"
+                      f" max {row['max_extra_s']:+.2f} s", flush=True)
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(record, indent=1))
+
+
+if __name__ == "__main__":
+    main()
