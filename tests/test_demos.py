@@ -439,7 +439,7 @@ def test_dagger_keeps_the_fastest_of_the_most_successful_actors(monkeypatch):
     seen = []
 
     def fake_round(actor_, pilot, env_, beta, gen, score_failed=True, should_stop=None,
-                   labelled=True):
+                   labelled=True, repeat_prob=0.0):
         seen.append(first.detach().clone())  # the weights this round's flights score
         success, solve_s = next(scores)
         return torch.randn(4, env.obs_dim), torch.zeros(4, 2), success, solve_s, torch.zeros(4)
@@ -473,6 +473,46 @@ def test_intolerant_scoring_leaves_out_the_flights_with_a_failure():
         scores.append((success, solve_s))
     assert scores[0][0] == 1.0 and 0 < scores[0][1] < 80 * cfg.dt
     assert scores[1] == (0.0, float("inf"))
+
+
+@pytest.mark.parametrize("repeat_prob", [0.0, 0.5])
+def test_disturbed_flights_repeat_the_last_command_at_the_configured_rate(repeat_prob):
+    """Greedy flies 8 worlds of the 2x2 task (beta 1): each step after the first, a quad flies
+    its teacher's command or, with probability repeat_prob, its own previous one; the label
+    stays the teacher's command in the state reached."""
+    from runway_rl.demos.dagger import fly_round
+
+    cfg = preset("indoor", tiles_long=2, tiles_wide=2, n_agents=2, max_steps=60)
+    torch.manual_seed(0)
+    env = RunwayInspectionEnv(cfg, batch_size=8, seed=0)
+    actor = make_actor(env.obs_dim, env.agent_action_spec, hidden=(16,))
+    taught, flown = [], []
+    greedy = type(make_guidance("greedy", cfg))
+
+    class Taught(greedy):
+        def forward(self, td):
+            out = super().forward(td)
+            taught.append(out.get(("agents", "action")).clone())
+            return out
+
+    real_step = env.step
+
+    def step(td):
+        flown.append(td.get(("agents", "action")).clone())
+        return real_step(td)
+
+    env.step = step
+    fly_round(actor, Taught(cfg), env, 1.0, torch.Generator().manual_seed(0),
+              repeat_prob=repeat_prob)
+    taught, flown = torch.stack(taught), torch.stack(flown)  # [T, B, Q, 2]
+    assert torch.equal(flown[0], taught[0])
+    other = (flown[1:] != taught[1:]).any(-1)  # [T-1, B, Q]
+    assert torch.equal(flown[1:][other], flown[:-1][other])  # a repeat of the last command
+    # where the teacher's command differs from the last one, a repeat shows: its rate
+    seen = (taught[1:] != flown[:-1]).any(-1)
+    rate = float(other[seen].float().mean())
+    assert int(seen.sum()) > 100
+    assert (rate == 0.0) if repeat_prob == 0 else 0.35 < rate < 0.65, rate
 
 
 def test_demonstrator_task_takes_the_demos_failure_settings():

@@ -54,7 +54,7 @@ def label_with(guidance: Guidance, env: RunwayInspectionEnv, td: TensorDict) -> 
 
 def fly_round(actor, guidance: Guidance, env: RunwayInspectionEnv, beta: float,
               generator: torch.Generator, score_failed: bool = True, should_stop=None,
-              labelled: bool = True
+              labelled: bool = True, repeat_prob: float = 0.0
               ) -> tuple[torch.Tensor, torch.Tensor, float, float, torch.Tensor] | None:
     """One round: (observations [N, O], labels [N, 2], success rate of the round's
     episodes, their mean solve time s over the solved ones, inf if none, gains [N]). Each
@@ -70,7 +70,13 @@ def fly_round(actor, guidance: Guidance, env: RunwayInspectionEnv, beta: float,
 
     labelled: False flies the actor alone (beta must be 0) without asking the guidance
     (the last round only scores; a rollout teacher's labels cost seconds per step); the
-    labels returned are then the actor's own commands."""
+    labels returned are then the actor's own commands.
+
+    repeat_prob: each step after the first, each quad flies its previous command instead of
+    the new one with this probability (a lost setpoint that the vehicle, and a ground station
+    with ``no_new_state=keep``, answer by keeping the last command; it enters the delay line
+    and so the observation). The states off the actor's own path get the teacher's labels:
+    noise injection as in DART (Laskey et al. 2017). 0 draws nothing."""
     if not labelled and beta != 0.0:
         raise ValueError(f"an unlabelled round flies the actor alone (beta 0), got beta={beta}")
     b, q = env.n_worlds, env.n_agents
@@ -83,6 +89,7 @@ def fly_round(actor, guidance: Guidance, env: RunwayInspectionEnv, beta: float,
         solved = torch.zeros(b, dtype=torch.bool)
         steps = torch.zeros(b)
         all_worked = torch.ones(b, dtype=torch.bool)
+        flown = None  # [B, Q, 2] m/s²: the commands of the last step
         for _ in range(env.cfg.max_steps):
             if should_stop is not None and should_stop():
                 return None
@@ -96,7 +103,14 @@ def fly_round(actor, guidance: Guidance, env: RunwayInspectionEnv, beta: float,
             labels.append(label[keep])
             gains.append(torch.zeros(b, q)[keep] if gain is None
                          else gain.view(b, 1).expand(b, q).float()[keep])
-            td.set(ACTION, torch.where(expert, label, mine))
+            act = torch.where(expert, label, mine)
+            if repeat_prob > 0:
+                if flown is not None:
+                    lost = torch.rand(b, q, 1, generator=generator) < repeat_prob
+                    act = torch.where(lost & ~(td.get("step_count").view(b, 1, 1) == 0),
+                                      flown, act)
+                flown = act
+            td.set(ACTION, act)
             nxt = env.step(td).get("next")
             steps += running.float()
             done = nxt.get("done").reshape(b)
@@ -203,7 +217,8 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
                     should_stop=None, state_dir: str | Path | None = None,
                     after_fit=None, warm_rounds: int = 0, warm_guidance: str | None = None,
                     warm_kwargs: dict | None = None, keep_warm_pairs: bool = False,
-                    gain_weight: float = 0.0, **guidance_kwargs) -> list[dict]:
+                    gain_weight: float = 0.0, repeat_prob: float = 0.0,
+                    **guidance_kwargs) -> list[dict]:
     """Run ``rounds`` DAgger rounds on ``actor`` (trained in place); returns one dict
     per round (round, beta, data, loss, success of the round's flights, seconds).
 
@@ -237,6 +252,10 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
     Measured on indoor 1Q (RESULTS, "Session 18"): w = 10 and 40 made the clone slower round
     after round, as the share of overrides in its own flights grew (6.5 % to 25 %).
 
+    repeat_prob: the labelled rounds' flights repeat a quad's last command with this
+    probability per step (``fly_round``); the last round, which only scores, does not. The
+    rounds' scores, and so the actor kept, are those of the disturbed flights.
+
     bf16: "on" fits under ``torch.autocast`` to bfloat16 (weights stay float32), "off"
     in float32, "auto" on when the CPU has native bf16 (~3x faster fits on an AMX Xeon).
 
@@ -249,6 +268,8 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
     if bf16 not in ("auto", "on", "off"):
         raise ValueError(f"bf16 must be 'auto', 'on' or 'off' (got {bf16!r})")
     use_bf16 = bf16 == "on" or (bf16 == "auto" and cpu_has_bf16())
+    if not 0 <= repeat_prob < 1:
+        raise ValueError(f"repeat_prob must lie in [0, 1) (got {repeat_prob!r})")
     if not gain_weight >= 0:
         raise ValueError(f"gain_weight must be >= 0 (got {gain_weight!r})")
     if not 0 <= warm_rounds <= rounds or (warm_rounds and warm_guidance is None):
@@ -285,7 +306,8 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
         **({"warm": [warm_rounds, warm_guidance, repr(sorted((warm_kwargs or {}).items()))]}
            if warm_rounds else {}),
         **({"keep_warm_pairs": True} if keep_warm_pairs else {}),
-        **({"gain_weight": float(gain_weight)} if gain_weight else {})})
+        **({"gain_weight": float(gain_weight)} if gain_weight else {}),
+        **({"repeat_prob": float(repeat_prob)} if repeat_prob else {})})
 
     def weights(gains: torch.Tensor) -> torch.Tensor | None:
         return 1.0 + gain_weight * gains.clamp(0, GAIN_CAP) if gain_weight else None
@@ -318,7 +340,8 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
         pilot = warm if r < warm_rounds else teacher
         env = RunwayInspectionEnv(env_cfg, batch_size=worlds, seed=seed + 1000 * r)
         flown = fly_round(actor, pilot, env, beta, gen, score_failed=score_failed,
-                          should_stop=stop, labelled=r < rounds)
+                          should_stop=stop, labelled=r < rounds,
+                          repeat_prob=repeat_prob if r < rounds else 0.0)
         if flown is None:
             log.warning("DAgger stopped during round %d of %d (its flights are dropped)", r,
                         rounds)

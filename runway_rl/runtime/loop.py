@@ -235,7 +235,6 @@ class GuidanceLoop:
                 # a baseline mirrors the commands it decided: it decides for every quad,
                 # or (no working quad has a new state) is not asked at all
                 keep = []
-            self.kept += len(keep or ())
             for i, (was, ok) in enumerate(zip(self.prev_alive, alive_l, strict=True)):
                 if not ok and (was or self.step == 0):
                     self.failure_step[i] = self.step
@@ -279,6 +278,7 @@ class GuidanceLoop:
                         cmd[i] = self.last_cmd[i]
                 t_pol = time.perf_counter()
                 sent = self._send(cmd, alive_l, now)
+                self.kept += len(keep or ())
                 self._push_history(cmd, keep)
                 if stale is not None:
                     for i, qd in enumerate(fleet.quads):

@@ -304,7 +304,7 @@ def pretrain(run: Run, stop: GracefulStop, bar, logger: RunLogger) -> bool:
             state_dir=dagger_dir(run.run_dir), after_fit=after_fit,
             warm_rounds=d.dagger_warm_rounds, warm_guidance="planner" if d.dagger_warm_rounds else None,
             warm_kwargs=warm_teacher_kwargs(d), keep_warm_pairs=d.dagger_keep_warm_pairs,
-            gain_weight=d.dagger_gain_weight, **kwargs)
+            gain_weight=d.dagger_gain_weight, repeat_prob=d.dagger_repeat_prob, **kwargs)
         run.learner.target_updater.hard_update()  # the target actor starts from the result
     n = d.pretrain_updates if run.demos is not None else 0
     while c["updates"] < n and not stop.requested:

@@ -79,6 +79,7 @@ class DemosConfig:
     dagger_warm_rounds: int = 0  # of dagger_rounds, the first taught by the planner (replan=step)
     dagger_keep_warm_pairs: bool = False  # the warm rounds' pairs stay in the dataset after them
     dagger_gain_weight: float = 0.0  # rollout labels that finish g steps sooner weigh 1 + w·min(g, 5)
+    dagger_repeat_prob: float = 0.0  # per step and quad, the flights repeat its last command (DART)
     dagger_worlds: int = 256  # worlds flown per round
     dagger_fit_steps: int = 2000  # supervised steps per round
     dagger_batch: int = 512

@@ -181,6 +181,8 @@ def validate_demos(cfg: DictConfig) -> None:
     _need(d.dagger_lr > 0, "demos.dagger_lr", "must be > 0", d.dagger_lr)
     _need(d.dagger_gain_weight >= 0, "demos.dagger_gain_weight", "must be >= 0",
           d.dagger_gain_weight)
+    _need(0 <= d.dagger_repeat_prob < 1, "demos.dagger_repeat_prob", "must lie in [0, 1)",
+          d.dagger_repeat_prob)
     _need(0 <= d.dagger_warm_rounds <= d.dagger_rounds, "demos.dagger_warm_rounds",
           f"must lie in [0, demos.dagger_rounds = {d.dagger_rounds}]", d.dagger_warm_rounds)
     _need(d.dagger_bf16 in ("auto", "on", "off"), "demos.dagger_bf16",
