@@ -1,7 +1,9 @@
 """What one tick without a new state costs a flight at the ground station: lockstep flights
 (manual clock, JSON over 127.0.0.1) of evaluation worlds, with the vehicles stalled for one
 step after tick K (no step, no state: what a real-time SITL whose steps move later does) or
-the states of tick K lost on the way, under ``guide no_new_state=keep`` and ``=decide``.
+the states of tick K lost on the way, or 5 % of all packets lost each way (``drop@0.05``:
+SITL's ``link.drop_rate``, seeded by the world), under ``guide no_new_state=keep`` and
+``=decide``.
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/guide_missed_state.py --run results/indoor1q --worlds 32 --out FILE
 
@@ -22,7 +24,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from guide_latency import machine  # (same folder)
 
-EVENTS = ("none", "stall@2", "stall@10", "lost@2", "lost@10")
+EVENTS = ("none", "stall@2", "stall@10", "lost@2", "lost@10", "drop@0.05")
 
 
 def parse() -> argparse.Namespace:
@@ -41,16 +43,17 @@ def fly_world(guidance, cfg, world: int, event: str, mode: str) -> float | None:
     from runway_rl.runtime.clock import ManualClock
     from runway_rl.runtime.lockstep import fly_lockstep
     from runway_rl.runtime.loop import make_loop
-    from runway_rl.runtime.sim_vehicles import SimVehicles
+    from runway_rl.runtime.sim_vehicles import LinkFaults, SimVehicles
     from runway_rl.runtime.transport import make_ground_link
     from runway_rl.training.schema import EvalConfig
 
     start = initial_positions(cfg, world + 1, EvalConfig.seed)[world]
     kind, _, at = event.partition("@")
-    k = int(at) if at else -1
+    k = int(at) if kind in ("stall", "lost") else -1
+    faults = LinkFaults(drop_rate=float(at), seed=world) if kind == "drop" else None
     clock, link = ManualClock(), make_ground_link("json")
     loop = make_loop(guidance, cfg, link, clock, no_new_state=mode)
-    vehicles = SimVehicles(cfg, link.address, start, clock, transport="json")
+    vehicles = SimVehicles(cfg, link.address, start, clock, transport="json", faults=faults)
 
     def lose(tick: int) -> None:  # the states of tick k never reach the ground station
         if kind == "lost" and tick == k:
