@@ -37,34 +37,24 @@ def parse() -> argparse.Namespace:
     return p.parse_args()
 
 
-def fly_world(guidance, cfg, world: int, event: str, mode: str) -> float | None:
+def solve_time(guidance, cfg, world: int, event: str, mode: str) -> float | None:
     """Solve time (s; None if unfinished) of one lockstep flight with ``event``."""
     from runway_rl.evaluation.initial_conditions import initial_positions
-    from runway_rl.runtime.clock import ManualClock
-    from runway_rl.runtime.lockstep import fly_lockstep
-    from runway_rl.runtime.loop import make_loop
-    from runway_rl.runtime.sim_vehicles import LinkFaults, SimVehicles
-    from runway_rl.runtime.transport import make_ground_link
+    from runway_rl.runtime.lockstep import fly_world
+    from runway_rl.runtime.sim_vehicles import LinkFaults
     from runway_rl.training.schema import EvalConfig
 
     start = initial_positions(cfg, world + 1, EvalConfig.seed)[world]
     kind, _, at = event.partition("@")
     k = int(at) if kind in ("stall", "lost") else -1
     faults = LinkFaults(drop_rate=float(at), seed=world) if kind == "drop" else None
-    clock, link = ManualClock(), make_ground_link("json")
-    loop = make_loop(guidance, cfg, link, clock, no_new_state=mode)
-    vehicles = SimVehicles(cfg, link.address, start, clock, transport="json", faults=faults)
 
-    def lose(tick: int) -> None:  # the states of tick k never reach the ground station
+    def lose(tick: int, loop, vehicles) -> None:  # the states of tick k never arrive
         if kind == "lost" and tick == k:
-            link.receive()
+            loop.link.receive()
 
-    try:
-        summary = fly_lockstep(loop, vehicles, clock, on_tick=lose,
-                               stalls={k} if kind == "stall" else ())
-    finally:
-        link.close()
-        vehicles.close()
+    summary, _, _ = fly_world(guidance, cfg, start, faults=faults, on_tick=lose,
+                              stalls={k} if kind == "stall" else (), no_new_state=mode)
     return summary["solve_time"]
 
 
@@ -81,11 +71,11 @@ def main() -> None:
     for name in args.guidances:
         guidance, cfg, label = load_guidance(name, run=args.run)
         cfg = cfg.replace(dynamics="dynamics")
-        base = [fly_world(guidance, cfg, w, "none", "keep") for w in range(args.worlds)]
+        base = [solve_time(guidance, cfg, w, "none", "keep") for w in range(args.worlds)]
         for event in EVENTS:
             for mode in ("keep", "decide") if event != "none" else ("keep",):
                 times = base if event == "none" else [
-                    fly_world(guidance, cfg, w, event, mode) for w in range(args.worlds)]
+                    solve_time(guidance, cfg, w, event, mode) for w in range(args.worlds)]
                 done = [(t, b) for t, b in zip(times, base, strict=True)
                         if t is not None and b is not None]
                 extra = [t - b for t, b in done]

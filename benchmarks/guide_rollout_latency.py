@@ -37,28 +37,17 @@ def parse() -> argparse.Namespace:
     return p.parse_args()
 
 
-def fly_world(run: str, world: int, budget: float | None = None) -> tuple[list[float], dict]:
+def fly_rollout(run: str, world: int, budget: float | None = None) -> tuple[list[float], dict]:
     """(latencies s of every decision tick, the loop's summary) of one lockstep flight."""
     from runway_rl.evaluation.initial_conditions import initial_positions
-    from runway_rl.runtime.clock import ManualClock
     from runway_rl.runtime.guidances import load_guidance
-    from runway_rl.runtime.lockstep import fly_lockstep
-    from runway_rl.runtime.loop import make_loop
-    from runway_rl.runtime.sim_vehicles import SimVehicles
-    from runway_rl.runtime.transport import make_ground_link
+    from runway_rl.runtime.lockstep import fly_world
     from runway_rl.training.schema import EvalConfig
 
     guidance, cfg, _ = load_guidance("rollout", run=run, rollout_budget=budget)
     cfg = cfg.replace(dynamics="dynamics")
     start = initial_positions(cfg, world + 1, EvalConfig.seed)[world]  # eval.seed's worlds
-    clock, link = ManualClock(), make_ground_link("json")
-    loop = make_loop(guidance, cfg, link, clock)
-    vehicles = SimVehicles(cfg, link.address, start, clock, transport="json")
-    try:
-        summary = fly_lockstep(loop, vehicles, clock)
-    finally:
-        link.close()
-        vehicles.close()
+    summary, loop, _ = fly_world(guidance, cfg, start)
     return list(loop.latencies), summary | {"dt": cfg.dt, "decisions": guidance.decisions,
                                             "fallbacks": guidance.fallbacks}
 
@@ -75,7 +64,7 @@ def main() -> None:
           f"{info['uptime']}")
     rows, every, dt = [], [], None
     for w in args.worlds:
-        lat, summary = fly_world(args.run, w, args.budget)
+        lat, summary = fly_rollout(args.run, w, args.budget)
         dt = summary["dt"]
         ms = [1e3 * t for t in lat]
         every += ms

@@ -13,12 +13,8 @@ from runway_rl.envs import RunwayInspectionEnv, preset
 from runway_rl.envs.observation import build_observation
 from runway_rl.evaluation.initial_conditions import initial_positions
 from runway_rl.reporting.record import record_flight
-from runway_rl.runtime.clock import ManualClock
 from runway_rl.runtime.flight_log import FlightLog, read_flight
-from runway_rl.runtime.lockstep import fly_lockstep
-from runway_rl.runtime.loop import make_loop
-from runway_rl.runtime.sim_vehicles import SimVehicles
-from runway_rl.runtime.transport import make_ground_link
+from runway_rl.runtime.lockstep import fly_world
 
 SEED = 12345  # eval.seed: the evaluation worlds
 POLICY = str(Path(__file__).resolve().parents[1] / "results" / "outdoor2q")
@@ -41,20 +37,12 @@ def fly(guidance, cfg, start, tmp_path, *, transport="json", failures=(), faults
     127.0.0.1; on_tick(k, loop, vehicles) runs after the states of tick k went out; after
     the ticks in ``stalls`` the vehicles neither step nor publish.
     Returns (summary, Flight read back from the log, vehicles, loop)."""
-    clock = ManualClock()
-    link = make_ground_link(transport)
     log_path = tmp_path / f"{name}.jsonl"
     flog = FlightLog(log_path, {"env": cfg.to_dict(), "guidance": name})
-    loop = make_loop(guidance, cfg, link, clock, frame=frame, flight_log=flog, **loop_kw)
-    vehicles = SimVehicles(cfg, link.address, start, clock, transport=transport,
-                           failures=failures, faults=faults, frame=frame)
-    hook = None if on_tick is None else (lambda k: on_tick(k, loop, vehicles))
-    try:
-        summary = fly_lockstep(loop, vehicles, clock, max_ticks=max_ticks, on_tick=hook,
-                               stalls=stalls)
-    finally:
-        link.close()
-        vehicles.close()
+    summary, loop, vehicles = fly_world(guidance, cfg, start, transport=transport,
+                                        failures=failures, faults=faults, frame=frame,
+                                        max_ticks=max_ticks, on_tick=on_tick, stalls=stalls,
+                                        flight_log=flog, **loop_kw)
     return summary, read_flight(log_path), vehicles, loop
 
 

@@ -89,7 +89,7 @@ def fly_round(actor, guidance: Guidance, env: RunwayInspectionEnv, beta: float,
         solved = torch.zeros(b, dtype=torch.bool)
         steps = torch.zeros(b)
         all_worked = torch.ones(b, dtype=torch.bool)
-        flown = None  # [B, Q, 2] m/s²: the commands of the last step
+        last = None  # [B, Q, 2] m/s²: the commands of the last step
         for _ in range(env.cfg.max_steps):
             if should_stop is not None and should_stop():
                 return None
@@ -105,11 +105,10 @@ def fly_round(actor, guidance: Guidance, env: RunwayInspectionEnv, beta: float,
                          else gain.view(b, 1).expand(b, q).float()[keep])
             act = torch.where(expert, label, mine)
             if repeat_prob > 0:
-                if flown is not None:
+                if last is not None:
                     lost = torch.rand(b, q, 1, generator=generator) < repeat_prob
-                    act = torch.where(lost & ~(td.get("step_count").view(b, 1, 1) == 0),
-                                      flown, act)
-                flown = act
+                    act = torch.where(lost, last, act)
+                last = act
             td.set(ACTION, act)
             nxt = env.step(td).get("next")
             steps += running.float()

@@ -117,8 +117,11 @@ def check_guide(cfg) -> None:
         raise ValueError(f"hold_repeats must be >= 1 (got {cfg.hold_repeats})")
     if cfg.max_steps is not None and cfg.max_steps < 1:
         raise ValueError(f"max_steps must be >= 1 (got {cfg.max_steps})")
-    if cfg.no_new_state not in ("keep", "decide"):
-        raise ValueError(f"no_new_state must be keep or decide (got {cfg.no_new_state!r})")
+    from runway_rl.runtime.loop import NO_NEW_STATE
+
+    if cfg.no_new_state not in NO_NEW_STATE:
+        raise ValueError(f"no_new_state must be {' or '.join(NO_NEW_STATE)} "
+                         f"(got {cfg.no_new_state!r})")
     if cfg.model not in ("kinematics", "dynamics"):
         raise ValueError(f"model must be kinematics or dynamics (got {cfg.model!r})")
     if cfg.rollout_budget is not None:

@@ -20,8 +20,9 @@ from __future__ import annotations
 from collections.abc import Callable, Collection
 
 from runway_rl.runtime.clock import ManualClock
-from runway_rl.runtime.loop import GuidanceLoop
+from runway_rl.runtime.loop import GuidanceLoop, make_loop
 from runway_rl.runtime.sim_vehicles import SimVehicles
+from runway_rl.runtime.transport import make_ground_link
 
 
 def fly_lockstep(loop: GuidanceLoop, vehicles: SimVehicles, clock: ManualClock,
@@ -59,4 +60,29 @@ def fly_lockstep(loop: GuidanceLoop, vehicles: SimVehicles, clock: ManualClock,
     return loop.summary()
 
 
-__all__ = ["fly_lockstep"]
+def fly_world(guidance, env_cfg, start, *, transport: str = "json", faults=None, failures=(),
+              frame=None, max_ticks: int | None = None, on_tick=None, stalls: Collection[int] = (),
+              **loop_kw) -> tuple[dict, GuidanceLoop, SimVehicles]:
+    """One lockstep flight of ``guidance`` on ``env_cfg`` from ``start`` [Q, 2] m: a ground
+    station (``make_loop(**loop_kw)``) and SITL vehicles (``faults``, ``failures``, ``frame``)
+    over ``transport`` on 127.0.0.1, both sockets closed afterwards. on_tick(k, loop,
+    vehicles) runs after the states of tick k went out. Returns (summary, loop, vehicles)."""
+    clock, link = ManualClock(), make_ground_link(transport)
+    try:
+        loop = make_loop(guidance, env_cfg, link, clock, frame=frame, **loop_kw)
+        vehicles = SimVehicles(env_cfg, link.address, start, clock, transport=transport,
+                               failures=failures, faults=faults, frame=frame)
+    except BaseException:
+        link.close()
+        raise
+    hook = None if on_tick is None else (lambda k: on_tick(k, loop, vehicles))
+    try:
+        summary = fly_lockstep(loop, vehicles, clock, max_ticks=max_ticks, on_tick=hook,
+                               stalls=stalls)
+    finally:
+        link.close()
+        vehicles.close()
+    return summary, loop, vehicles
+
+
+__all__ = ["fly_lockstep", "fly_world"]

@@ -327,7 +327,7 @@ class GuidanceLoop:
         """The working quads with no new state since the last decision on a new one. For
         the others, the steps their vehicle flew since that state (by its clock) and the
         history has not counted get the last command."""
-        keep = []
+        keep, pushed = [], False
         dt_ms = 1e3 * self.dt
         for i, qd in enumerate(self.fleet.quads):
             read = self._read_ms[i]
@@ -338,8 +338,11 @@ class GuidanceLoop:
                 continue
             for _ in range(round((qd.time_ms - read) / dt_ms) - self._shifted[i]):
                 self._push_quad(i, self.last_cmd[i])
+                pushed = True
                 if self._flew_again is not None:  # a baseline's own delay line too
                     self._flew_again(i)
+        if pushed:
+            self.history = self._history_tensor()
         return keep
 
     def _push_history(self, cmd: list, keep=None) -> None:
@@ -349,6 +352,7 @@ class GuidanceLoop:
             for i, c in enumerate(cmd):
                 if i not in keep:
                     self._push_quad(i, c)
+            self.history = self._history_tensor()
             return
         if self.cfg.delay_steps > 0:
             self._hist = [h[2:] + c for h, c in zip(self._hist, cmd, strict=True)]
@@ -357,10 +361,10 @@ class GuidanceLoop:
         self._shifted = [n + 1 for n in self._shifted]
 
     def _push_quad(self, i: int, c: list) -> None:
-        """Shift quad i's command c [2] m/s² into its own last D commands."""
+        """Shift quad i's command c [2] m/s² into its own last D commands (the caller
+        rebuilds ``history`` from them)."""
         if self.cfg.delay_steps > 0:
             self._hist[i] = self._hist[i][2:] + list(c)
-            self.history = self._history_tensor()
         self.last_cmd = [list(c) if j == i else v for j, v in enumerate(self.last_cmd)]
         self._shifted[i] += 1
 
