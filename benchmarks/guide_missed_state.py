@@ -2,8 +2,10 @@
 (manual clock, JSON over 127.0.0.1) of evaluation worlds, with the vehicles stalled for one
 step after tick K (no step, no state: what a real-time SITL whose steps move later does) or
 the states of tick K lost on the way, or 5 % of all packets lost each way (``drop@0.05``:
-SITL's ``link.drop_rate``, seeded by the world), under ``guide no_new_state=keep`` and
-``=decide``.
+SITL's ``link.drop_rate``, seeded by the world), or only the setpoints / only the states
+(``drop_setpoints@0.05``, ``drop_states@0.05``: ``link.drop_on``), under
+``guide no_new_state=keep`` and ``=decide``; the drops also with each setpoint sent twice
+(``guide setpoint_copies=2``: the rows ``keep+2`` / ``decide+2``).
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/guide_missed_state.py --run results/indoor1q --worlds 32 --out FILE
 
@@ -24,7 +26,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from guide_latency import machine  # (same folder)
 
-EVENTS = ("none", "stall@2", "stall@10", "lost@2", "lost@10", "drop@0.05")
+EVENTS = ("none", "stall@2", "stall@10", "lost@2", "lost@10", "drop@0.05",
+          "drop_setpoints@0.05", "drop_states@0.05")
+DROP_ON = {"drop": "both", "drop_setpoints": "setpoints", "drop_states": "states"}
 
 
 def parse() -> argparse.Namespace:
@@ -32,13 +36,17 @@ def parse() -> argparse.Namespace:
     p.add_argument("--run", default="results/indoor1q", help="the trained policy (and task)")
     p.add_argument("--guidances", nargs="+", default=["learned", "planner"])
     p.add_argument("--worlds", type=int, default=32, help="evaluation worlds 0..N-1 (eval.seed)")
+    p.add_argument("--events", nargs="+", default=list(EVENTS), choices=EVENTS)
+    p.add_argument("--copies", nargs="+", type=int, default=[1, 2],
+                   help="setpoint_copies to fly the drops with (the others: 1; without a drop 2 flies the same)")
     p.add_argument("--core", type=int, default=1, help="CPU core to pin to (-1: no pinning)")
     p.add_argument("--out", type=Path, default=None, help="write the JSON record here")
     return p.parse_args()
 
 
-def solve_time(guidance, cfg, world: int, event: str, mode: str) -> float | None:
-    """Solve time (s; None if unfinished) of one lockstep flight with ``event``."""
+def solve_time(guidance, cfg, world: int, event: str, mode: str, copies: int = 1) -> float | None:
+    """Solve time (s; None if unfinished) of one lockstep flight with ``event``, each
+    setpoint sent ``copies`` times."""
     from runway_rl.evaluation.initial_conditions import initial_positions
     from runway_rl.runtime.lockstep import fly_world
     from runway_rl.runtime.sim_vehicles import LinkFaults
@@ -47,14 +55,16 @@ def solve_time(guidance, cfg, world: int, event: str, mode: str) -> float | None
     start = initial_positions(cfg, world + 1, EvalConfig.seed)[world]
     kind, _, at = event.partition("@")
     k = int(at) if kind in ("stall", "lost") else -1
-    faults = LinkFaults(drop_rate=float(at), seed=world) if kind == "drop" else None
+    faults = (LinkFaults(drop_rate=float(at), drop_on=DROP_ON[kind], seed=world)
+              if kind in DROP_ON else None)
 
     def lose(tick: int, loop, vehicles) -> None:  # the states of tick k never arrive
         if kind == "lost" and tick == k:
             loop.link.receive()
 
     summary, _, _ = fly_world(guidance, cfg, start, faults=faults, on_tick=lose,
-                              stalls={k} if kind == "stall" else (), no_new_state=mode)
+                              stalls={k} if kind == "stall" else (), no_new_state=mode,
+                              setpoint_copies=copies)
     return summary["solve_time"]
 
 
@@ -72,10 +82,15 @@ def main() -> None:
         guidance, cfg, label = load_guidance(name, run=args.run)
         cfg = cfg.replace(dynamics="dynamics")
         base = [solve_time(guidance, cfg, w, "none", "keep") for w in range(args.worlds)]
-        for event in EVENTS:
-            for mode in ("keep", "decide") if event != "none" else ("keep",):
+        for event in ["none"] + [e for e in args.events if e != "none"]:
+            copies = args.copies if event.partition("@")[0] in DROP_ON else [1]
+            runs = [(m, c) for m in (("keep", "decide") if event != "none" else ("keep",))
+                    for c in copies]
+            for mode, c in runs:
                 times = base if event == "none" else [
-                    solve_time(guidance, cfg, w, event, mode) for w in range(args.worlds)]
+                    solve_time(guidance, cfg, w, event, mode, c) for w in range(args.worlds)]
+                if c != 1:
+                    mode = f"{mode}+{c}"
                 done = [(t, b) for t, b in zip(times, base, strict=True)
                         if t is not None and b is not None]
                 extra = [t - b for t, b in done]
@@ -84,7 +99,7 @@ def main() -> None:
                        "mean_extra_s": statistics.fmean(extra) if extra else None,
                        "max_extra_s": max(extra) if extra else None}
                 record["results"][f"{label}|{event}|{mode}"] = row
-                print(f"{label:32s} {event:9s} {mode:6s} finished {row['finished']}/{args.worlds}"
+                print(f"{label:32s} {event:19s} {mode:8s} finished {row['finished']}/{args.worlds}"
                       f"  mean {row['mean_s']:.2f} s  extra mean {row['mean_extra_s']:+.2f}"
                       f" max {row['max_extra_s']:+.2f} s", flush=True)
     if args.out:

@@ -41,6 +41,7 @@ limits:                 # states beyond these are ignored as out of bounds
 time_scale: 1.0         # mission seconds per wall second (10: ten times faster, for SITL)
 max_steps: null         # default env.max_steps
 hold_repeats: 3         # hold setpoints sent to every quad on exit
+setpoint_copies: 2      # each tick's setpoints sent this many times: a lost setpoint costs a policy seconds (1: a link short of bandwidth)
 prewarm_ms: 10.0        # wake this early before a tick and keep warming the caches until it (0: plain sleep)
 gc_between_ticks: true  # Python's garbage collector runs between ticks, never inside one
 log: null               # flight log path; default <hydra run dir>/flight.jsonl

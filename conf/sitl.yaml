@@ -31,6 +31,7 @@ heartbeat_period: 1.0   # s
 hold_tau: 1.0           # s: a held quad brakes with a = -v / hold_tau (clipped)
 link:                   # injected link faults
   drop_rate: 0.0        # probability that a packet is lost, each way
+  drop_on: both         # both | setpoints (lost on the way to the vehicles) | states (to the ground)
   outages: []           # [[quad, start_s, end_s], ...]: nothing gets through
   latency: 0.0          # s one way, both ways
   seed: 0

@@ -72,6 +72,7 @@ def build(cfg: DictConfig, out_dir: Path | None = None, clock=None):
                   "listen": list(link.address), "frame": frame.to_dict(), "dt": env_cfg.dt,
                   "time_scale": cfg.time_scale, "failure_timeout": cfg.failure_timeout,
                   "rejoin": cfg.rejoin, "no_new_state": cfg.no_new_state,
+                  "setpoint_copies": cfg.setpoint_copies,
                   "sysids": sysids or list(range(1, env_cfg.n_agents + 1))}
         loop = make_loop(guidance, env_cfg, link, clock or RealClock(cfg.time_scale),
                          sysids=sysids, frame=frame, failure_timeout=cfg.failure_timeout,
@@ -80,7 +81,8 @@ def build(cfg: DictConfig, out_dir: Path | None = None, clock=None):
                          limits_speed=lim.speed, start_timeout=cfg.start_timeout,
                          max_steps=cfg.max_steps, hold_repeats=cfg.hold_repeats,
                          addresses=addresses, prewarm_ms=cfg.prewarm_ms,
-                         gc_between_ticks=cfg.gc_between_ticks, no_new_state=cfg.no_new_state)
+                         gc_between_ticks=cfg.gc_between_ticks, no_new_state=cfg.no_new_state,
+                         setpoint_copies=cfg.setpoint_copies)
         loop.flight_log = FlightLog(path, header)
     except BaseException:
         link.close()

@@ -110,6 +110,8 @@ def test_flight_log_plots_like_a_simulated_flight(tmp_path):
      "rollout_budget must be < 0.5 of a tick"),
     (["+experiment=outdoor2q", "guidance=planner", "no_new_state=guess"],
      "no_new_state must be keep or decide"),
+    (["+experiment=outdoor2q", "guidance=planner", "setpoint_copies=0"],
+     "setpoint_copies must be >= 1"),
 ])
 def test_bad_guide_configs_are_refused_naming_the_key(overrides, words, tmp_path):
     from runway_rl.guide import build
@@ -123,6 +125,7 @@ def test_bad_guide_configs_are_refused_naming_the_key(overrides, words, tmp_path
     (["failures=[[0,20.0,exploded]]"], "failure mode must be one of"),
     (["failures=[[5,20.0]]"], "failure quad must be in"),
     (["link.drop_rate=1.5"], "link.drop_rate must lie in"),
+    (["link.drop_on=sideways"], "link.drop_on must be one of"),
     (["link.outages=[[0,5.0,2.0]]"], "start <= end"),
     (["start=[[0,0]]"], "start must be 2 finite"),
     (["time_scale=-1"], "time_scale must be"),

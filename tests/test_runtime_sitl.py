@@ -131,6 +131,18 @@ def test_link_loss_latency_and_drops_still_finish(tmp_path):
     assert summary["bad"]["stale"] == 0
 
 
+@pytest.mark.parametrize("way, lost, kept", [("setpoints", "setpoint_lost", "state_lost"),
+                                             ("states", "state_lost", "setpoint_lost")])
+def test_drops_on_one_way_lose_only_that_way(tmp_path, way, lost, kept):
+    cfg = outdoor2q()
+    faults = LinkFaults(drop_rate=0.1, drop_on=way, seed=3)
+    _, _, vehicles, _ = fly(make_guidance("planner", cfg), cfg, start_of(cfg, SHORT_WORLD),
+                            tmp_path, faults=faults, max_ticks=60)
+    counts = vehicles.truth()["counts"]
+    # ~0.1 of 2 quads x 60 ticks: far from 0 whatever the seed's draws
+    assert counts.get(lost, 0) >= 3 and counts.get(kept, 0) == 0
+
+
 @pytest.mark.parametrize("rejoin", [False, True])
 def test_quad_back_after_an_outage_rejoins_only_if_configured(tmp_path, rejoin):
     """Quad 1's link is out from 10 s to 12.5 s: failed by the timeout at 10.8 s (its last

@@ -52,6 +52,7 @@ class GuideConfig(TrainConfig):
     time_scale: float = 1.0  # mission seconds per wall second (1: real time)
     max_steps: int | None = None  # default: env.max_steps
     hold_repeats: int = 3
+    setpoint_copies: int = 2  # each tick's setpoints sent this many times (1: short of bandwidth)
     prewarm_ms: float = 10.0  # wake this early, keep warming the caches until the tick
     gc_between_ticks: bool = True  # Python's garbage collection only between ticks
     log: str | None = None  # flight log (default: Hydra run dir / flight.jsonl)
@@ -62,6 +63,7 @@ class GuideConfig(TrainConfig):
 @dataclass
 class LinkConfig:
     drop_rate: float = 0.0  # probability a packet is lost, each way
+    drop_on: str = "both"  # both | setpoints (to the vehicles) | states (to the ground)
     outages: list[Any] = field(default_factory=list)  # [[quad, start_s, end_s], ...]
     latency: float = 0.0  # s one way, both ways
     seed: int = 0
@@ -115,6 +117,8 @@ def check_guide(cfg) -> None:
         raise ValueError(f"threads must be >= 1 (got {cfg.threads})")
     if cfg.hold_repeats < 1:
         raise ValueError(f"hold_repeats must be >= 1 (got {cfg.hold_repeats})")
+    if cfg.setpoint_copies < 1:
+        raise ValueError(f"setpoint_copies must be >= 1 (got {cfg.setpoint_copies})")
     if cfg.max_steps is not None and cfg.max_steps < 1:
         raise ValueError(f"max_steps must be >= 1 (got {cfg.max_steps})")
     from runway_rl.runtime.loop import NO_NEW_STATE

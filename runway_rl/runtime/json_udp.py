@@ -165,9 +165,11 @@ class JsonGroundLink:
     def receive(self) -> list[tuple[Message, Address]]:
         return [(decode(data), addr) for data, addr in self.recent.drain(self.sock)]
 
-    def send(self, setpoint: Setpoint, addr: Address) -> None:
+    def send(self, setpoint: Setpoint, addr: Address, copies: int = 1) -> None:
         self.recent.tx = setpoint
-        send_to(self.sock, encode_setpoint(setpoint), addr)
+        data = encode_setpoint(setpoint)  # the same datagram each time
+        for _ in range(copies):
+            send_to(self.sock, data, addr)
 
     def warm(self) -> None:
         """Run the receive and send code without effect: decode the last datagrams, encode

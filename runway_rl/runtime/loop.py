@@ -18,6 +18,11 @@ missing quads start failed); "step_count" counts dt slots since then, so the cla
 guidances reset at the first tick. It ends when every tile is inspected ("inspected"), at
 max_steps ("max_steps"), when no quad works ("all_failed"), or when interrupted; every quad
 then gets a hold (``hold_repeats`` times: UDP is lossy), also on an exception or Ctrl-C.
+``setpoint_copies`` (default 2) sends every setpoint of a tick that many times back to back: a
+vehicle that takes the latest setpoint at its step flies the same command whichever copy
+arrives, and one that loses the setpoint flies the last one again. With 5 % of the setpoints
+lost that cost the trained indoor policy 3.4 s per flight on average (lockstep, 32 worlds); with
+two copies nothing (RESULTS, issue 15, "Session 22"). 1 on a link short of bandwidth.
 
 ``run()`` paces the ticks at 1/dt on the clock (accelerated by its ``time_scale``); a tick
 that overruns skips the slots it missed (the vehicles keep their last command meanwhile, and
@@ -75,7 +80,7 @@ class GuidanceLoop:
                  clock, flight_log: FlightLog | None = None, *, start_timeout: float = 30.0,
                  max_steps: int | None = None, hold_repeats: int = 3, addresses=None,
                  prewarm_ms: float = 10.0, gc_between_ticks: bool = True,
-                 no_new_state: str = "keep"):
+                 no_new_state: str = "keep", setpoint_copies: int = 2):
         if len(fleet.quads) != env_cfg.n_agents:
             raise ValueError(f"the fleet has {len(fleet.quads)} quads but the task has "
                              f"n_agents={env_cfg.n_agents}")
@@ -88,6 +93,10 @@ class GuidanceLoop:
         self.start_timeout = float(start_timeout)
         self.max_steps = int(max_steps if max_steps is not None else env_cfg.max_steps)
         self.hold_repeats = int(hold_repeats)
+        if isinstance(setpoint_copies, bool) or int(setpoint_copies) != setpoint_copies \
+                or setpoint_copies < 1:
+            raise ValueError(f"setpoint_copies must be an integer >= 1 (got {setpoint_copies!r})")
+        self.setpoint_copies = int(setpoint_copies)
         if not (math.isfinite(prewarm_ms) and 0 <= prewarm_ms < 1e3 * env_cfg.dt):
             raise ValueError(f"prewarm_ms must lie in [0, dt) (got {prewarm_ms!r})")
         self.prewarm = prewarm_ms / 1e3
@@ -377,7 +386,8 @@ class GuidanceLoop:
 
     def _send(self, cmd: list, alive: list, now: float) -> list:
         """Acceleration setpoints cmd [Q][2] (runway m/s²) to the working quads, in NED;
-        holds to those back but out. Returns what each quad was sent."""
+        holds to those back but out; each ``setpoint_copies`` times. Returns what each quad
+        was sent."""
         frame, ms = self.fleet.frame, round(now * 1000)
         sent: list = []
         for i, qd in enumerate(self.fleet.quads):
@@ -391,7 +401,7 @@ class GuidanceLoop:
                 sp = Setpoint(qd.sysid, ms, TYPE_MASK_ACCEL, (an, ae, 0.0), frame.down)
             else:
                 sp = Setpoint(qd.sysid, ms, TYPE_MASK_HOLD, (0.0, 0.0, 0.0), frame.down)
-            self.link.send(sp, addr)
+            self.link.send(sp, addr, self.setpoint_copies)
             sent.append(kind)
         return sent
 

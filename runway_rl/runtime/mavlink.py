@@ -114,9 +114,10 @@ class MavlinkGroundLink:
             out.extend((msg, addr) for msg in self.codec.decode(data))
         return out
 
-    def send(self, setpoint: Setpoint, addr: Address) -> None:
+    def send(self, setpoint: Setpoint, addr: Address, copies: int = 1) -> None:
         self.recent.tx = setpoint
-        send_to(self.sock, _pack_setpoint(self.codec.enc, setpoint), addr)
+        for _ in range(copies):  # each packed anew: its own sequence number
+            send_to(self.sock, _pack_setpoint(self.codec.enc, setpoint), addr)
 
     def warm(self) -> None:
         """Run the receive and send code without effect (the loop's prewarm): decode the last

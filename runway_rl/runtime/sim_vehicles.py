@@ -10,7 +10,8 @@ command; a hold setpoint switches it to braking, a = clip(−v / hold_tau, ±a_m
 new setpoint (link loss) a quad keeps its last acceleration (the paper's link-loss
 behaviour).
 
-Faults to inject (``LinkFaults``): each packet, either way, lost with ``drop_rate``;
+Faults to inject (``LinkFaults``): each packet lost with ``drop_rate``, either way or only
+one (``drop_on``: the setpoints to the vehicles, or the states and heartbeats to the ground);
 ``outages`` (quad, start s, end s) during which nothing gets through; ``latency`` s of
 one-way delay both ways. ``ScriptedFailure(quad, time s, mode)``: the quad fails in the env
 at step round(time / dt) (parked, inspects nothing, as the evaluation's scripted failure)
@@ -53,15 +54,18 @@ from runway_rl.runtime.transport import (
 
 log = logging.getLogger("runway_rl.sitl")
 FAILURE_MODES = ("silent", "failsafe", "landed")
+DROP_ON = ("both", "setpoints", "states")  # which way link.drop_rate loses packets
 _ARMED = MAV_MODE_FLAG_SAFETY_ARMED | MAV_MODE_FLAG_GUIDED_ENABLED
 
 
 @dataclass
 class LinkFaults:
-    """drop_rate: probability a packet is lost (each way); outages: (quad, start s, end s);
-    latency: s one way; seed: of the loss draws."""
+    """drop_rate: probability a packet is lost, on the way(s) ``drop_on`` (DROP_ON: both,
+    setpoints to the vehicles, states and heartbeats to the ground); outages: (quad, start s,
+    end s), both ways; latency: s one way; seed: of the loss draws."""
 
     drop_rate: float = 0.0
+    drop_on: str = "both"
     outages: list = field(default_factory=list)
     latency: float = 0.0
     seed: int = 0
@@ -69,6 +73,8 @@ class LinkFaults:
     def __post_init__(self):
         if not 0.0 <= float(self.drop_rate) <= 1.0:
             raise ValueError(f"link.drop_rate must lie in [0, 1] (got {self.drop_rate!r})")
+        if self.drop_on not in DROP_ON:
+            raise ValueError(f"link.drop_on must be one of {list(DROP_ON)} (got {self.drop_on!r})")
         if not float(self.latency) >= 0.0:
             raise ValueError(f"link.latency must be >= 0 s (got {self.latency!r})")
         out = []
@@ -165,14 +171,17 @@ class SimVehicles:
         self.actions: list[torch.Tensor] = []  # [Q, 2] m/s² commanded at each step
 
     # ------------------------------------------------------------- link model
-    def _cut(self, quad: int, t: float) -> bool:
-        """Whether a packet of ``quad`` at time t (s) is lost (drop draw or outage)."""
+    def _cut(self, quad: int, t: float, way: str) -> bool:
+        """Whether a packet of ``quad`` at time t (s) going ``way`` ("setpoints" to the
+        vehicle, "states" to the ground) is lost (drop draw or outage)."""
         if any(o[0] == quad and o[1] <= t < o[2] for o in self.faults.outages):
             return True
-        return self.faults.drop_rate > 0 and self._rng.random() < self.faults.drop_rate
+        f = self.faults
+        return (f.drop_rate > 0 and f.drop_on in ("both", way)
+                and self._rng.random() < f.drop_rate)
 
     def _queue_out(self, quad: int, kind: str, payload, now: float) -> None:
-        if self._cut(quad, now):
+        if self._cut(quad, now, "states"):
             self.counts[f"{kind}_lost"] += 1
             return
         self._seq += 1
@@ -191,7 +200,7 @@ class SimVehicles:
                 if not isinstance(msg, Setpoint):
                     self.counts["bad_received"] += 1
                     continue
-                if self._cut(i, now):
+                if self._cut(i, now, "setpoints"):
                     self.counts["setpoint_lost"] += 1
                     continue
                 self._seq += 1
@@ -318,4 +327,4 @@ class SimVehicles:
             link.close()
 
 
-__all__ = ["FAILURE_MODES", "LinkFaults", "ScriptedFailure", "SimVehicles", "phase_shift"]
+__all__ = ["DROP_ON", "FAILURE_MODES", "LinkFaults", "ScriptedFailure", "SimVehicles", "phase_shift"]

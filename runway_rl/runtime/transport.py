@@ -105,7 +105,8 @@ class GroundLink(Protocol):
         """Every datagram waiting (never blocks), decoded; BadPacket where undecodable.
         Other messages a vehicle may send are dropped and counted in ``ignored``."""
 
-    def send(self, setpoint: Setpoint, addr: Address) -> None: ...
+    def send(self, setpoint: Setpoint, addr: Address, copies: int = 1) -> None:
+        """The setpoint to ``addr``, ``copies`` times back to back (UDP is lossy)."""
 
     def close(self) -> None: ...
 
