@@ -4,8 +4,8 @@ step after tick K (no step, no state: what a real-time SITL whose steps move lat
 the states of tick K lost on the way, or 5 % of all packets lost each way (``drop@0.05``:
 SITL's ``link.drop_rate``, seeded by the world), or only the setpoints / only the states
 (``drop_setpoints@0.05``, ``drop_states@0.05``: ``link.drop_on``), under
-``guide no_new_state=keep`` and ``=decide``; the drops also with each setpoint sent twice
-(``guide setpoint_copies=2``: the rows ``keep+2`` / ``decide+2``).
+``guide no_new_state=keep``, ``=decide`` and ``=predict``; the drops also with each setpoint sent twice
+(``guide setpoint_copies=2``: the rows ``keep+2``, ``decide+2``, ``predict+2``).
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/guide_missed_state.py --run results/indoor1q --worlds 32 --out FILE
 
@@ -37,6 +37,8 @@ def parse() -> argparse.Namespace:
     p.add_argument("--guidances", nargs="+", default=["learned", "planner"])
     p.add_argument("--worlds", type=int, default=32, help="evaluation worlds 0..N-1 (eval.seed)")
     p.add_argument("--events", nargs="+", default=list(EVENTS), choices=EVENTS)
+    p.add_argument("--modes", nargs="+", default=["keep", "decide", "predict"],
+                   choices=["keep", "decide", "predict"], help="guide no_new_state")
     p.add_argument("--copies", nargs="+", type=int, default=[1, 2],
                    help="setpoint_copies to fly the drops with (the others: 1; without a drop 2 flies the same)")
     p.add_argument("--core", type=int, default=1, help="CPU core to pin to (-1: no pinning)")
@@ -84,7 +86,7 @@ def main() -> None:
         base = [solve_time(guidance, cfg, w, "none", "keep") for w in range(args.worlds)]
         for event in ["none"] + [e for e in args.events if e != "none"]:
             copies = args.copies if event.partition("@")[0] in DROP_ON else [1]
-            runs = [(m, c) for m in (("keep", "decide") if event != "none" else ("keep",))
+            runs = [(m, c) for m in (args.modes if event != "none" else ("keep",))
                     for c in copies]
             for mode, c in runs:
                 times = base if event == "none" else [

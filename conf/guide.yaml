@@ -32,8 +32,9 @@ frame:                  # vehicles' local NED -> runway frame
 failure_timeout: 1.0    # s without an accepted state: the quad has failed
 stale_after: 0.5        # s of transit delay beyond which a state is ignored as stale
 rejoin: false           # a failed quad that comes back flies again (else: parked, held)
-no_new_state: keep      # a quad with no new state since the last tick: keep sends its last command again
-                        # (a vehicle that takes the latest setpoint keeps it); decide: decide on the old state
+no_new_state: predict   # a quad with no new state since the last tick: predict decides on its state one step on
+                        # (a lost or late state); keep sends its last command again (a vehicle that stalled); decide: on the old state
+predict_max: 2          # predict: at most this many missing states in a row, then keep (a silent quad is not flown on)
 start_timeout: 30.0     # s to wait for the others once one quad is heard (then start without them)
 limits:                 # states beyond these are ignored as out of bounds
   position: null        # [x_max, y_max] m (runway frame); null: 3x the env's position scale

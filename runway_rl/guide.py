@@ -82,7 +82,7 @@ def build(cfg: DictConfig, out_dir: Path | None = None, clock=None):
                          max_steps=cfg.max_steps, hold_repeats=cfg.hold_repeats,
                          addresses=addresses, prewarm_ms=cfg.prewarm_ms,
                          gc_between_ticks=cfg.gc_between_ticks, no_new_state=cfg.no_new_state,
-                         setpoint_copies=cfg.setpoint_copies)
+                         setpoint_copies=cfg.setpoint_copies, predict_max=cfg.predict_max)
         loop.flight_log = FlightLog(path, header)
     except BaseException:
         link.close()

@@ -109,7 +109,8 @@ def test_flight_log_plots_like_a_simulated_flight(tmp_path):
     (["run=results/indoor1q", "guidance=rollout", "rollout_budget=0.7"],
      "rollout_budget must be < 0.5 of a tick"),
     (["+experiment=outdoor2q", "guidance=planner", "no_new_state=guess"],
-     "no_new_state must be keep or decide"),
+     "no_new_state must be one of"),
+    (["+experiment=outdoor2q", "guidance=planner", "predict_max=0"], "predict_max must be >= 1"),
     (["+experiment=outdoor2q", "guidance=planner", "setpoint_copies=0"],
      "setpoint_copies must be >= 1"),
 ])

@@ -81,8 +81,9 @@ def test_quad0_failing_at_20s_is_detected_by_the_timeout(tmp_path, policy, which
     delay = round(TIMEOUT / cfg.dt)
     ref = reference(g_ref, cfg, start, fail_at=FAIL_AT, seen_late=delay)
     plain = reference(g_plain, cfg, start, fail_at=FAIL_AT)
+    # keep: the silent quad stays at its last state until the timeout, as the reference
     summary, flight, _, _ = fly(g_run, cfg, start, tmp_path, failures=[[0, FAIL_AT]],
-                                failure_timeout=TIMEOUT)
+                                failure_timeout=TIMEOUT, no_new_state="keep")
     assert summary["reason"] == "inspected" and summary["tiles_left"] == 0
     # last state at 20.0 s (step 100), silent for 1 s -> failed at 21.0 s
     assert summary["failures"] == [{"quad": 0, "sysid": 1, "reason": "timeout", "t": 21.0}]
@@ -92,6 +93,29 @@ def test_quad0_failing_at_20s_is_detected_by_the_timeout(tmp_path, policy, which
     assert not bool(plain.done_time.isnan().any())  # the plain evaluation finishes too
     late = summary["solve_time"] - float(plain.done_time[0])
     assert abs(late) <= 5.0  # what the 1 s detection delay costs (planner here: 1.8 s)
+
+
+def test_a_silent_quad_is_predicted_a_little_and_inspects_nothing_unseen(tmp_path):
+    """predict (the default): quad 0 falls silent at 5 s; its next two states are predicted
+    (``predict_max``), then it stays there until the timeout fails it at 6.0 s. The tiles under
+    a predicted path count only once a state confirms it: the ground station's map never
+    holds a tile that the vehicles' env has not inspected (marking the predicted path at once
+    puts one there from tick 27 to 51)."""
+    cfg = outdoor2q()
+    ahead = []
+
+    def check(k, loop, vehicles):
+        truth = vehicles.td.get("inspected")[0]
+        ahead.extend(k for _ in range(int((loop.tiles.inspected[0] & ~truth).sum())))
+
+    summary, _, _, _ = fly(make_guidance("planner", cfg), cfg, start_of(cfg, PLANNER_WORLD),
+                           tmp_path, failures=[[0, 5.0]], failure_timeout=TIMEOUT,
+                           on_tick=check)
+    assert summary["reason"] == "inspected" and summary["tiles_left"] == 0
+    assert summary["failures"] == [{"quad": 0, "sysid": 1, "reason": "timeout", "t": 6.0}]
+    assert summary["predicted_for_no_new_state"] == 2  # (then decided on its last state:
+    # a baseline decides for every quad or for none)
+    assert ahead == []
 
 
 @pytest.mark.parametrize("mode", ["failsafe", "landed"])

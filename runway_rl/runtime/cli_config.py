@@ -46,7 +46,8 @@ class GuideConfig(TrainConfig):
     failure_timeout: float = 1.0  # s of silence that fails a quad
     stale_after: float = 0.5  # s of transit delay beyond which a state is stale
     rejoin: bool = False  # a failed quad that comes back flies again
-    no_new_state: str = "keep"  # keep | decide: a quad with no new state since the last tick
+    no_new_state: str = "predict"  # predict | keep | decide: a quad with no new state since the last tick
+    predict_max: int = 2  # predict: missing states in a row to predict, then keep
     start_timeout: float = 30.0  # s after the first quad is heard to wait for the others
     limits: LimitsConfig = field(default_factory=LimitsConfig)
     time_scale: float = 1.0  # mission seconds per wall second (1: real time)
@@ -117,6 +118,8 @@ def check_guide(cfg) -> None:
         raise ValueError(f"threads must be >= 1 (got {cfg.threads})")
     if cfg.hold_repeats < 1:
         raise ValueError(f"hold_repeats must be >= 1 (got {cfg.hold_repeats})")
+    if cfg.predict_max < 1:
+        raise ValueError(f"predict_max must be >= 1 (got {cfg.predict_max})")
     if cfg.setpoint_copies < 1:
         raise ValueError(f"setpoint_copies must be >= 1 (got {cfg.setpoint_copies})")
     if cfg.max_steps is not None and cfg.max_steps < 1:
@@ -124,7 +127,7 @@ def check_guide(cfg) -> None:
     from runway_rl.runtime.loop import NO_NEW_STATE
 
     if cfg.no_new_state not in NO_NEW_STATE:
-        raise ValueError(f"no_new_state must be {' or '.join(NO_NEW_STATE)} "
+        raise ValueError(f"no_new_state must be one of {list(NO_NEW_STATE)} "
                          f"(got {cfg.no_new_state!r})")
     if cfg.model not in ("kinematics", "dynamics"):
         raise ValueError(f"model must be kinematics or dynamics (got {cfg.model!r})")

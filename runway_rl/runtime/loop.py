@@ -6,13 +6,27 @@ observation TensorDict (``ObservationBuilder``), run the guidance, clip its comm
 ±accel_max (NaN/inf become 0, counted), and send each working quad its acceleration setpoint
 (NED); quads that came back but do not rejoin get a hold. Then the own last D commands per
 quad shift (the action history of the observation). A working quad with no new state since
-the last decision (a late or lost state, a vehicle that stalled) is sent its last command again
-and its history does not shift (``no_new_state="keep"``, default): deciding again on the same
+the last decision (a late or lost state, a vehicle that stalled) is decided on the state it
+predicts (``no_new_state="predict"``, default, below), or sent its last command again with its
+history not shifted (``no_new_state="keep"``): deciding again on the same
 state would shift a command into the history that the vehicle may never fly, and a vehicle that
 takes the latest setpoint at its step loses the one before. When its next state comes, the
 vehicle's clock (``time_boot_ms``) says how many steps it flew meanwhile; each step the
-history has not counted gets the kept command. ``no_new_state="decide"`` decides on the repeated
-state as on any other. The mission starts at the first tick
+history has not counted gets the kept command. ``no_new_state="predict"`` assumes the
+vehicle flew its step (a state lost or late on the way: what a real vehicle's clock does) and
+decides on the state it predicts: the last state flown one step further, with the command the
+vehicle's delay line applied, in the env's point-mass model (``dynamics_step``; the controller
+state from the last two velocities), and the history shifts as on any tick. The tiles under a
+predicted path count in the observation only; the map marks them when a state confirms the
+path (a quad that fell silent inspects nothing it was not seen to), so a mission whose last
+state was lost ends a tick later. At most ``predict_max`` (2) missing states in a row are
+predicted; after that the quad keeps its last command (a silent quad is not flown on until
+``failure_timeout``). A vehicle that in fact stalled is then a command behind (its next state
+says so: counted as ``predicted_ahead``); ``keep`` is right there. In lockstep over 32 indoor
+worlds with 5 % of the states lost, predict cost the trained policy 0.01 s on average and keep
+0.49 s; a stall costs predict as much as deciding again (RESULTS, issue 15, "Session 22").
+``no_new_state="decide"`` decides on the repeated state as on any other. The mission starts at
+the first tick
 that has heard every quad (or ``start_timeout`` s after the first quad was heard; the
 missing quads start failed); "step_count" counts dt slots since then, so the classical
 guidances reset at the first tick. It ends when every tile is inspected ("inspected"), at
@@ -54,6 +68,7 @@ import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from runway_rl.envs.config import RunwayConfig
+from runway_rl.envs.dynamics import dynamics_step
 from runway_rl.runtime.fleet_state import FAILED, FleetState
 from runway_rl.runtime.flight_log import FlightLog
 from runway_rl.runtime.observation import ObservationBuilder
@@ -63,7 +78,7 @@ from runway_rl.runtime.transport import TYPE_MASK_ACCEL, TYPE_MASK_HOLD, GroundL
 
 log = logging.getLogger("runway_rl.runtime")
 ACTION = ("agents", "action")
-NO_NEW_STATE = ("keep", "decide")  # a working quad with no new state at a tick
+NO_NEW_STATE = ("keep", "decide", "predict")  # a working quad with no new state at a tick
 _EPS = 1e-6  # s: slack on clock comparisons (sums of dt in float)
 
 
@@ -80,7 +95,7 @@ class GuidanceLoop:
                  clock, flight_log: FlightLog | None = None, *, start_timeout: float = 30.0,
                  max_steps: int | None = None, hold_repeats: int = 3, addresses=None,
                  prewarm_ms: float = 10.0, gc_between_ticks: bool = True,
-                 no_new_state: str = "keep", setpoint_copies: int = 2):
+                 no_new_state: str = "predict", setpoint_copies: int = 2, predict_max: int = 2):
         if len(fleet.quads) != env_cfg.n_agents:
             raise ValueError(f"the fleet has {len(fleet.quads)} quads but the task has "
                              f"n_agents={env_cfg.n_agents}")
@@ -104,7 +119,9 @@ class GuidanceLoop:
         if no_new_state not in NO_NEW_STATE:
             raise ValueError(f"no_new_state must be one of {list(NO_NEW_STATE)} "
                              f"(got {no_new_state!r})")
+        self.no_new_state = no_new_state
         self.keep_on_no_state = no_new_state == "keep"
+        self.predict_on_no_state = no_new_state == "predict"
         # a pure policy (a trained actor) may be run again on the last input; the
         # baselines keep state between calls and are not
         from runway_rl.guidance.base import Guidance
@@ -132,6 +149,20 @@ class GuidanceLoop:
         self._read_ms: list[int | None] = [None] * q
         self._shifted = [0] * q
         self.kept = 0  # quad-ticks that kept the last command for want of a new state
+        self.predicted = 0  # quad-ticks decided on a predicted state (no_new_state="predict")
+        self.predicted_ahead = 0  # states that came after fewer steps than were predicted
+        # per quad, for the prediction: the command its delay line applies in the step after
+        # the last decision (m/s²), and the state decided on last (pos, vel, acc m/s²) with
+        # the vehicle time (ms) of the real state it was read or predicted from
+        self._applied = [[0.0, 0.0] for _ in range(q)]
+        self._flown: list = [None] * q
+        self._missed = [0] * q  # missing states in a row
+        # predicted segments [(p0, p1) m] not yet confirmed by a state: their tiles count
+        # in the observation only (a quad that fell silent must not inspect anything)
+        self._pending: list[list] = [[] for _ in range(q)]
+        if not (isinstance(predict_max, int) and predict_max >= 1):
+            raise ValueError(f"predict_max must be an integer >= 1 (got {predict_max!r})")
+        self.predict_max = predict_max
         self._a32 = float(torch.tensor(env_cfg.accel_max, dtype=torch.float32))  # the bound
         self.prev_pos = torch.zeros(q, 2)
         self.prev_alive = [False] * q
@@ -238,28 +269,41 @@ class GuidanceLoop:
                     self.history = self._history_tensor()
                     self.failure_step[qd.index] = -1
                     self._read_ms[qd.index] = None
-            stale = self._no_new_state(alive_l) if self.keep_on_no_state else None
-            keep = stale
-            if stale and not self._pure and len(stale) < sum(alive_l):
+            stale = (self._no_new_state(alive_l)
+                     if self.keep_on_no_state or self.predict_on_no_state else None)
+            keep, predicted = (stale if self.keep_on_no_state else None), []
+            if self.predict_on_no_state:  # up to predict_max missing states in a row
+                self._missed = [m + 1 if i in stale else 0 for i, m in enumerate(self._missed)]
+                predicted = [i for i in stale if self._missed[i] <= self.predict_max]
+                keep = [i for i in stale if i not in predicted]
+            if keep and not self._pure and len(keep) < sum(alive_l):
                 # a baseline mirrors the commands it decided: it decides for every quad,
                 # or (no working quad has a new state) is not asked at all
                 keep = []
             for i, (was, ok) in enumerate(zip(self.prev_alive, alive_l, strict=True)):
                 if not ok and (was or self.step == 0):
                     self.failure_step[i] = self.step
-            kin = torch.tensor([qd.pos + qd.vel for qd in fleet.quads], dtype=torch.float32)
+            if self.predict_on_no_state:
+                kin = torch.tensor(self._states(alive_l, stale, predicted), dtype=torch.float32)
+            else:
+                kin = torch.tensor([qd.pos + qd.vel for qd in fleet.quads], dtype=torch.float32)
             pos, vel = kin[:, :2], kin[:, 2:]
             new_tiles = []
+            tiles, signed, all_done = self.tiles.tiles, self.tiles.signed, self.tiles.done
             if self.step > 0:
                 working = [a and b for a, b in zip(alive_l, self.prev_alive, strict=True)]
-                new_tiles = self.tiles.mark(self.prev_pos, pos, working)
+                if self.predict_on_no_state:
+                    new_tiles = self._confirm(working, stale, predicted, pos)
+                    if any(self._pending):
+                        tiles, signed, all_done = self._with_pending()
+                else:
+                    new_tiles = self.tiles.mark(self.prev_pos, pos, working)
             if self._act is not None:  # a trained policy: the observation alone
                 inp, pos_o, vel_o = self.obs.observation(pos, vel, alive_l, self.history,
-                                                         self.tiles.tiles, self.tiles.signed)
+                                                         tiles, signed)
             else:  # the guidance's TensorDict, as the env writes it
-                inp = self.obs.build(pos, vel, torch.tensor(alive_l), self.history,
-                                     self.tiles.tiles,
-                                     self.step, self.failure_step, self.tiles.done)
+                inp = self.obs.build(pos, vel, torch.tensor(alive_l), self.history, tiles,
+                                     self.step, self.failure_step, all_done)
                 pos_o, vel_o = inp.get(("agents", "position")), inp.get(("agents", "velocity"))
             self._last_state = (pos, vel, alive_l)
             t_obs = time.perf_counter()
@@ -288,6 +332,7 @@ class GuidanceLoop:
                 t_pol = time.perf_counter()
                 sent = self._send(cmd, alive_l, now)
                 self.kept += len(keep or ())
+                self.predicted += len(predicted)
                 self._push_history(cmd, keep)
                 if stale is not None:
                     for i, qd in enumerate(fleet.quads):
@@ -303,6 +348,8 @@ class GuidanceLoop:
         rec = self._record(pos_o, vel_o, cmd, sent, new_tiles, len(received), bad0, latency, jitter,
                            (t_rx - t0, t_obs - t_rx, t_pol - t_obs, t_end - t_pol), cpu)
         rec["kept"] = list(keep) if keep and cmd is not None else []
+        if self.predict_on_no_state:
+            rec["predicted"] = list(predicted) if cmd is not None else []
         if cmd is not None and self._tick_record is not None:
             rec.update(self._tick_record())
         if self.flight_log is not None:
@@ -345,7 +392,10 @@ class GuidanceLoop:
             if qd.time_ms == read:
                 keep.append(i)
                 continue
-            for _ in range(round((qd.time_ms - read) / dt_ms) - self._shifted[i]):
+            behind = round((qd.time_ms - read) / dt_ms) - self._shifted[i]
+            if behind < 0:  # predicted steps the vehicle did not fly (it stalled)
+                self.predicted_ahead += 1
+            for _ in range(behind):
                 self._push_quad(i, self.last_cmd[i])
                 pushed = True
                 if self._flew_again is not None:  # a baseline's own delay line too
@@ -353,6 +403,68 @@ class GuidanceLoop:
         if pushed:
             self.history = self._history_tensor()
         return keep
+
+    def _states(self, alive: list, stale: list, predicted: list) -> list[list[float]]:
+        """Each quad's [x, y, vx, vy] (m, m/s, runway frame) to decide on: the received state,
+        for the quads in ``predicted`` the state the last one flies to in one more step with
+        the command its delay line applies (``dynamics_step``; chained over missed states),
+        for the other ``stale`` ones the last state decided on."""
+        c, out = self.cfg, []
+        for i, qd in enumerate(self.fleet.quads):
+            prev = self._flown[i]
+            if i in stale and prev is not None and i not in predicted:
+                pass  # kept: the last state decided on
+            elif i in predicted and prev is not None:
+                pos, vel, acc = (torch.tensor(v, dtype=torch.float32) for v in prev)
+                cmd = torch.tensor(self._applied[i], dtype=torch.float32)
+                p, v, _, a = dynamics_step(pos, vel, c.mass * acc, cmd, acc, dt=c.dt,
+                                           vel_max=c.vel_max, mass=c.mass, k_i=c.k_i,
+                                           zero_overspeed=c.zero_overspeed_command)
+                self._flown[i] = (p.tolist(), v.tolist(), a.tolist())
+            elif alive[i]:
+                vel = list(qd.vel)
+                # the controller state: this step's velocity change (none known: at rest)
+                acc = ([(v - u) / c.dt for v, u in zip(vel, prev[1], strict=True)]
+                       if prev is not None and i not in stale else [0.0, 0.0])
+                self._flown[i] = (list(qd.pos), vel, acc)
+            else:
+                self._flown[i] = None
+                self._pending[i] = []
+            out.append(list(qd.pos) + list(qd.vel) if self._flown[i] is None
+                       else self._flown[i][0] + self._flown[i][1])
+        return out
+
+    def _confirm(self, working: list, stale: list, predicted: list, pos: torch.Tensor) -> list:
+        """Mark the tiles of the working quads' segments since the last tick; a predicted
+        quad's segment waits in ``_pending`` until a state confirms it (then all its
+        segments are marked). Returns the newly inspected tiles."""
+        sure = [w and i not in stale for i, w in enumerate(working)]
+        new = self.tiles.mark(self.prev_pos, pos, sure)
+        for i, segs in enumerate(self._pending):
+            if segs and sure[i]:  # its state came: the predicted path was flown
+                for p0, p1 in segs:
+                    only = [j == i for j in range(len(working))]
+                    new += self.tiles.mark(_row(p0, pos), _row(p1, pos), only)
+                segs.clear()
+            elif segs and not working[i]:
+                segs.clear()
+        for i in predicted:
+            if working[i]:
+                self._pending[i].append((self.prev_pos[i].tolist(), pos[i].tolist()))
+        return sorted(set(new))
+
+    def _with_pending(self):
+        """(tiles [1, N], signed, all done) with the pending segments' tiles marked too, for
+        the observation: the map itself stays as the states confirm it."""
+        extra = set()
+        for segs in self._pending:
+            for p0, p1 in segs:
+                got, _ = self.tiles.touched(torch.tensor([p0]), torch.tensor([p1]), [True])
+                extra.update(got or ())
+        tiles, signed = self.tiles.tiles.clone(), self.tiles.signed.clone()
+        for j in extra:
+            tiles[0, j] = signed[0, j] = 1.0
+        return tiles, signed, self.tiles.n_done + len(extra) >= self.tiles.n_cells
 
     def _push_history(self, cmd: list, keep=None) -> None:
         """Shift cmd [Q][2] m/s² into the own last D commands (oldest first), but for the
@@ -364,8 +476,11 @@ class GuidanceLoop:
             self.history = self._history_tensor()
             return
         if self.cfg.delay_steps > 0:
+            self._applied = [h[:2] for h in self._hist]
             self._hist = [h[2:] + c for h, c in zip(self._hist, cmd, strict=True)]
             self.history = self._history_tensor()
+        else:
+            self._applied = [list(c) for c in cmd]
         self.last_cmd = cmd
         self._shifted = [n + 1 for n in self._shifted]
 
@@ -373,7 +488,10 @@ class GuidanceLoop:
         """Shift quad i's command c [2] m/s² into its own last D commands (the caller
         rebuilds ``history`` from them)."""
         if self.cfg.delay_steps > 0:
+            self._applied[i] = self._hist[i][:2]
             self._hist[i] = self._hist[i][2:] + list(c)
+        else:
+            self._applied[i] = list(c)
         self.last_cmd = [list(c) if j == i else v for j, v in enumerate(self.last_cmd)]
         self._shifted[i] += 1
 
@@ -525,6 +643,8 @@ class GuidanceLoop:
             **fleet.counters(), "ignored": int(getattr(self.link, "ignored", 0)),
             "bad_commands": self.bad_commands, "overruns": self.overruns,
             "kept_for_no_new_state": self.kept,
+            "predicted_for_no_new_state": self.predicted,
+            "predicted_ahead": self.predicted_ahead,
             "latency_ms": {"p50": pct(lat, 50), "p99": pct(lat, 99),
                            "max": lat[-1] * 1e3 if lat else None, "n": len(lat)},
             "jitter_ms": {"p50": pct(jit, 50), "p99": pct(jit, 99),
@@ -533,6 +653,12 @@ class GuidanceLoop:
 
 
 
+
+
+def _row(p: list, like: torch.Tensor) -> torch.Tensor:
+    """[Q, 2] positions for ``TileMap.mark`` with p [2] m in every row (one quad's segment
+    end; the others are not working)."""
+    return torch.tensor([p] * like.shape[0], dtype=like.dtype)
 
 
 def make_loop(guidance, env_cfg: RunwayConfig, link: GroundLink, clock, *, sysids=None,
