@@ -54,6 +54,8 @@ def parse() -> argparse.Namespace:
     p.add_argument("--gc", nargs="+", default=["between"], choices=["between", "auto"],
                    help="Python's garbage collection: between ticks (the loop's default) or "
                         "automatic (wherever it falls, inside ticks too); several compare")
+    p.add_argument("--no-new-state", nargs="+", default=["predict"],
+                   choices=["predict", "keep", "decide"], help="guide no_new_state (a row per mode)")
     p.add_argument("--setpoint-copies", type=int, nargs="+", default=[2],
                    help="guide setpoint_copies: each setpoint sent N times (a row per N)")
     p.add_argument("--run", default="results/outdoor2q",
@@ -137,7 +139,7 @@ def pct(xs, p):
 
 def measure(q: int, policy: str, transport: str, ticks: int, time_scale: float,
             prewarm_ms: float, lockstep: bool = False, run: str = "results/outdoor2q",
-            gc: str = "between", copies: int = 2) -> dict:
+            gc: str = "between", copies: int = 2, no_new_state: str = "predict") -> dict:
     from runway_rl.evaluation.initial_conditions import initial_positions
     from runway_rl.runtime.clock import ManualClock, RealClock
     from runway_rl.runtime.lockstep import fly_lockstep
@@ -156,7 +158,7 @@ def measure(q: int, policy: str, transport: str, ticks: int, time_scale: float,
                          limits_position=[1e7, 1e7] if wide else None,
                          limits_speed=1e4 if wide else None, failure_timeout=1e6 if wide
                          else 1.0, prewarm_ms=prewarm_ms, gc_between_ticks=gc == "between",
-                         setpoint_copies=copies)
+                         setpoint_copies=copies, no_new_state=no_new_state)
         start = initial_positions(cfg, world + 1, 12345)[world]
         vehicles = SimVehicles(cfg, link.address, start, clock, transport=transport)
         try:
@@ -179,6 +181,7 @@ def measure(q: int, policy: str, transport: str, ticks: int, time_scale: float,
     names = ("receive", "observation", "policy", "send")
     return {"quads": q, "policy": policy, "transport": transport, "lockstep": lockstep,
             "prewarm_ms": None if lockstep else prewarm_ms, "gc": gc, "setpoint_copies": copies,
+            "no_new_state": no_new_state,
             "weights": label,
             "ticks": len(lat), "missions": world, "overruns": overruns,
             "latency_ms": {"p50": pct(lat, 50), "p99": pct(lat, 99), "max": max(lat)},
@@ -221,17 +224,17 @@ def main() -> None:
           f"{'cpu p50':>7} {'cpu p99':>7} {'jit p50':>7} {'jit p99':>7}  "
           "p50 parts: rx / obs / policy / tx (ms)")
     warms = [None] if args.lockstep else args.prewarm_ms
-    configs = [(q, pol, tr, w, g, c) for g in args.gc for w in warms for q in args.agents
+    configs = [(q, pol, tr, w, g, c, m) for g in args.gc for w in warms for q in args.agents
                for pol in args.policies for tr in args.transports for c in args.setpoint_copies
-               if w == warms[0] or tr == args.transports[0]]
-    for q, policy, transport, warm, gc, copies in configs:
+               for m in args.no_new_state if w == warms[0] or tr == args.transports[0]]
+    for q, policy, transport, warm, gc, copies, mode in configs:
         r = measure(q, policy, transport, args.ticks, args.time_scale, warm or 0.0,
-                    args.lockstep, args.run, gc, copies)
+                    args.lockstep, args.run, gc, copies, mode)
         rows.append(r)
         la, cp, pa = r["latency_ms"], r["cpu_ms"], r["parts_p50_ms"]
         ji = r["jitter_ms"] or {"p50": float("nan"), "p99": float("nan")}
         print(f"{q:>3} {policy:6} {transport:8} {'-' if warm is None else f'{warm:g}':>4} "
-              f"{gc:7}{'' if copies == 2 else f' x{copies}'} "
+              f"{gc:7}{'' if copies == 2 else f' x{copies}'}{'' if mode == 'predict' else ' ' + mode} "
               f"{la['p50']:7.3f} {la['p99']:7.3f} "
               f"{la['max']:7.2f} {cp['p50']:7.3f} {cp['p99']:7.3f} {ji['p50']:7.3f} "
               f"{ji['p99']:7.3f}  " + " / ".join(f"{v:.3f}" for v in pa.values()), flush=True)
