@@ -152,8 +152,8 @@ class GuidanceLoop:
         self.predicted = 0  # quad-ticks decided on a predicted state (no_new_state="predict")
         self.predicted_ahead = 0  # states that came after fewer steps than were predicted
         # per quad, for the prediction: the command its delay line applies in the step after
-        # the last decision (m/s²), and the state decided on last (pos, vel, acc m/s²) with
-        # the vehicle time (ms) of the real state it was read or predicted from
+        # the last decision (m/s²), and the state decided on last (pos m, vel m/s, and the
+        # controller's acceleration m/s² over the step before; None: not working)
         self._applied = [[0.0, 0.0] for _ in range(q)]
         self._flown: list = [None] * q
         self._missed = [0] * q  # missing states in a row
