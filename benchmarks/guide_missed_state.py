@@ -8,6 +8,7 @@ SITL's ``link.drop_rate``, seeded by the world), or only the setpoints / only th
 (``guide setpoint_copies=2``: the rows ``keep+2``, ``decide+2``, ``predict+2``).
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/guide_missed_state.py --run results/indoor1q --worlds 32 --out FILE
+    .venv/bin/python benchmarks/guide_missed_state.py --plot benchmarks/results/guide_missed_state_s22.json --figure figures/guide_missed_state.png
 
 Prints, per guidance, event and mode, the solve times (s, mean and worst increase over the
 undisturbed flight of the same world) and how many flights finished. Deterministic: the
@@ -43,7 +44,66 @@ def parse() -> argparse.Namespace:
                    help="setpoint_copies to fly the drops with (the others: 1; without a drop 2 flies the same)")
     p.add_argument("--core", type=int, default=1, help="CPU core to pin to (-1: no pinning)")
     p.add_argument("--out", type=Path, default=None, help="write the JSON record here")
+    p.add_argument("--figure", type=Path, default=None,
+                   help="draw the mean extra solve time per event and mode here (PNG)")
+    p.add_argument("--plot", type=Path, default=None,
+                   help="fly nothing: draw --figure from this JSON record")
     return p.parse_args()
+
+
+FIGURE_EVENTS = [("lost@10", "states of\ntick 10 lost"), ("drop_states@0.05", "5 % of the\nstates lost"),
+                 ("drop_setpoints@0.05", "5 % of the\nsetpoints lost"),
+                 ("drop@0.05", "5 % lost\neach way"), ("stall@10", "a stall\nafter tick 10")]
+FIGURE_MODES = [("keep", "keep, 1 copy"), ("decide", "decide, 1 copy"), ("keep+2", "keep, 2 copies"),
+                ("predict+2", "predict, 2 copies (default)")]
+
+
+def figure(record: dict, path: Path) -> None:
+    """Bars: mean extra solve time (s) over the undisturbed flights per event and mode, one
+    panel per guidance; a dot marks the worst flight, a cross an unfinished one. Modes a
+    record lacks for an event (the copies only fly the drops) fall back to their one-copy row."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = record["results"]
+    labels = sorted({k.split("|")[0] for k in rows})
+    fig, axes = plt.subplots(1, len(labels), figsize=(6.5 * len(labels), 4.2), squeeze=False)
+    width = 0.8 / len(FIGURE_MODES)
+    for ax, label in zip(axes[0], labels, strict=True):
+        for m, (mode, name) in enumerate(FIGURE_MODES):
+            xs, means, worst, unfinished = [], [], [], []
+            for e, (event, _) in enumerate(FIGURE_EVENTS):
+                row = rows.get(f"{label}|{event}|{mode}") or rows.get(
+                    f"{label}|{event}|{mode.split('+')[0]}")
+                if row is None or row["mean_extra_s"] is None:
+                    continue
+                x = e + (m - (len(FIGURE_MODES) - 1) / 2) * width
+                xs.append(x)
+                means.append(row["mean_extra_s"])
+                worst.append(row["max_extra_s"])
+                if row["finished"] < len(row["solve_s"]):
+                    unfinished.append(x)
+            bars = ax.bar(xs, means, width, label=name)
+            ax.plot(xs, worst, "o", ms=3, color=bars.patches[0].get_facecolor() if bars.patches
+                    else "k", alpha=0.6)
+            ax.plot(unfinished, [0.0] * len(unfinished), "x", color="k", ms=7,
+                    label="a flight unfinished" if unfinished and m == 0 else None)
+        ax.set_xticks(range(len(FIGURE_EVENTS)), [n for _, n in FIGURE_EVENTS], fontsize=8)
+        ax.set_yscale("symlog", linthresh=0.1)
+        ax.set_ylim(bottom=0.0)
+        ax.set_ylabel("extra solve time, s (bars: mean; dots: worst)")
+        name = (f"trained policy ({label.split(':', 2)[-1]})" if label.startswith("learned")
+                else label)
+        ax.set_title(f"{name}: {record['worlds']} indoor 1Q worlds, lockstep", fontsize=10)
+        ax.axhline(0.0, color="k", lw=0.5)
+    axes[0][0].legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    print(f"wrote {path}")
 
 
 def solve_time(guidance, cfg, world: int, event: str, mode: str, copies: int = 1) -> float | None:
@@ -72,6 +132,11 @@ def solve_time(guidance, cfg, world: int, event: str, mode: str, copies: int = 1
 
 def main() -> None:
     args = parse()
+    if args.plot is not None:
+        if args.figure is None:
+            raise SystemExit("--plot needs --figure FILE")
+        figure(json.loads(args.plot.read_text()), args.figure)
+        return
     if args.core >= 0:
         os.sched_setaffinity(0, {args.core})
     import torch
@@ -107,6 +172,8 @@ def main() -> None:
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(record, indent=1))
+    if args.figure:
+        figure(record, args.figure)
 
 
 if __name__ == "__main__":
