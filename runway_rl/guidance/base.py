@@ -32,6 +32,22 @@ POS, VEL, ALIVE, ACTION = (("agents", "position"), ("agents", "velocity"),
                            ("agents", "alive"), ("agents", "action"))
 
 
+def model_step(cfg: RunwayConfig, pos: torch.Tensor, vel: torch.Tensor, acc: torch.Tensor,
+               cmd: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """One dt of the env's motion model for ``cfg.dynamics``: pos [..., 2] m, vel m/s, acc
+    m/s² (the last step's, Δv/dt: the controller state is m·acc), cmd m/s² (the command that
+    acts) -> (pos, vel, acc) after the step. Kinematics clamps vel to ±v_max first (its
+    precondition) and leaves acc as it was."""
+    if cfg.dynamics == "kinematics":
+        vel = vel.clamp(-cfg.vel_max, cfg.vel_max)
+        pos, vel = kinematics_step(pos, vel, cmd, cfg.dt, cfg.vel_max)
+        return pos, vel, acc
+    pos, vel, _, acc = dynamics_step(pos, vel, cfg.mass * acc, cmd, acc, dt=cfg.dt,
+                                     vel_max=cfg.vel_max, mass=cfg.mass, k_i=cfg.k_i,
+                                     zero_overspeed=cfg.zero_overspeed_command)
+    return pos, vel, acc
+
+
 class Guidance(TensorDictModuleBase):
     """Base of the classical baselines (see module docstring)."""
 
@@ -83,14 +99,7 @@ class Guidance(TensorDictModuleBase):
         acc_prev = (vel - self.last_vel) / c.dt
         points = [pos]
         for i in range(n):  # D is small (3): a loop over time, not over worlds or agents
-            cmd = self.history[:, :, i]
-            if c.dynamics == "kinematics":  # (its precondition: |v| <= v_max per axis)
-                vel = vel.clamp(-c.vel_max, c.vel_max)
-                pos, vel = kinematics_step(pos, vel, cmd, c.dt, c.vel_max)
-            else:
-                pos, vel, _, acc_prev = dynamics_step(
-                    pos, vel, c.mass * acc_prev, cmd, acc_prev, dt=c.dt, vel_max=c.vel_max,
-                    mass=c.mass, k_i=c.k_i, zero_overspeed=c.zero_overspeed_command)
+            pos, vel, acc_prev = model_step(c, pos, vel, acc_prev, self.history[:, :, i])
             points.append(pos)
         if path:
             return pos, vel, torch.stack(points, dim=2)

@@ -15,7 +15,8 @@ vehicle's clock (``time_boot_ms``) says how many steps it flew meanwhile; each s
 history has not counted gets the kept command. ``no_new_state="predict"`` assumes the
 vehicle flew its step (a state lost or late on the way: what a real vehicle's clock does) and
 decides on the state it predicts: the last state flown one step further, with the command the
-vehicle's delay line applied, in the env's point-mass model (``dynamics_step``; the controller
+vehicle's delay line applied, in the env's point-mass model (``guidance.base.model_step``, as
+the baselines predict; the controller
 state from the last two velocities), and the history shifts as on any tick. The tiles under a
 predicted path count in the observation only; the map marks them when a state confirms the
 path (a quad that fell silent inspects nothing it was not seen to), so a mission whose last
@@ -68,7 +69,7 @@ import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from runway_rl.envs.config import RunwayConfig
-from runway_rl.envs.dynamics import dynamics_step
+from runway_rl.guidance.base import Guidance, model_step
 from runway_rl.runtime.fleet_state import FAILED, FleetState
 from runway_rl.runtime.flight_log import FlightLog
 from runway_rl.runtime.observation import ObservationBuilder
@@ -119,14 +120,12 @@ class GuidanceLoop:
         if no_new_state not in NO_NEW_STATE:
             raise ValueError(f"no_new_state must be one of {list(NO_NEW_STATE)} "
                              f"(got {no_new_state!r})")
-        self.no_new_state = no_new_state
         self.keep_on_no_state = no_new_state == "keep"
         self.predict_on_no_state = no_new_state == "predict"
         # a pure policy (a trained actor) may be run again on the last input; the
         # baselines keep state between calls and are not
-        from runway_rl.guidance.base import Guidance
-
         self._pure = not isinstance(guidance, Guidance)
+        self._model_cfg = env_cfg.replace(dynamics="dynamics")  # what vehicles fly, any task
         self._last_input = None
         self._last_state = None  # (pos, vel, alive) of the last tick, for the warm-up
         # a trained policy reads the observation alone: its tensor function, no TensorDict
@@ -407,7 +406,7 @@ class GuidanceLoop:
     def _states(self, alive: list, stale: list, predicted: list) -> list[list[float]]:
         """Each quad's [x, y, vx, vy] (m, m/s, runway frame) to decide on: the received state,
         for the quads in ``predicted`` the state the last one flies to in one more step with
-        the command its delay line applies (``dynamics_step``; chained over missed states),
+        the command its delay line applies (``model_step``; chained over missed states),
         for the other ``stale`` ones the last state decided on."""
         c, out = self.cfg, []
         for i, qd in enumerate(self.fleet.quads):
@@ -417,9 +416,7 @@ class GuidanceLoop:
             elif i in predicted and prev is not None:
                 pos, vel, acc = (torch.tensor(v, dtype=torch.float32) for v in prev)
                 cmd = torch.tensor(self._applied[i], dtype=torch.float32)
-                p, v, _, a = dynamics_step(pos, vel, c.mass * acc, cmd, acc, dt=c.dt,
-                                           vel_max=c.vel_max, mass=c.mass, k_i=c.k_i,
-                                           zero_overspeed=c.zero_overspeed_command)
+                p, v, a = model_step(self._model_cfg, pos, vel, acc, cmd)
                 self._flown[i] = (p.tolist(), v.tolist(), a.tolist())
             elif alive[i]:
                 vel = list(qd.vel)
@@ -442,16 +439,14 @@ class GuidanceLoop:
         new = self.tiles.mark(self.prev_pos, pos, sure)
         for i, segs in enumerate(self._pending):
             if segs and sure[i]:  # its state came: the predicted path was flown
-                for p0, p1 in segs:
-                    only = [j == i for j in range(len(working))]
-                    new += self.tiles.mark(_row(p0, pos), _row(p1, pos), only)
-                segs.clear()
-            elif segs and not working[i]:
+                for p0, p1 in segs:  # (one quad's segment: a one-row mark)
+                    new += self.tiles.mark(torch.tensor([p0]), torch.tensor([p1]), [True])
+            if segs and (sure[i] or not working[i]):
                 segs.clear()
         for i in predicted:
             if working[i]:
                 self._pending[i].append((self.prev_pos[i].tolist(), pos[i].tolist()))
-        return sorted(set(new))
+        return sorted(new)
 
     def _with_pending(self):
         """(tiles [1, N], signed, all done) with the pending segments' tiles marked too, for
@@ -652,15 +647,6 @@ class GuidanceLoop:
         } | (self._summary_record() if self._summary_record is not None else {})
 
 
-
-
-
-def _row(p: list, like: torch.Tensor) -> torch.Tensor:
-    """[Q, 2] positions for ``TileMap.mark`` with p [2] m in every row (one quad's segment
-    end; the others are not working)."""
-    return torch.tensor([p] * like.shape[0], dtype=like.dtype)
-
-
 def make_loop(guidance, env_cfg: RunwayConfig, link: GroundLink, clock, *, sysids=None,
               frame=None, failure_timeout: float = 1.0, stale_after: float = 0.5,
               rejoin: bool = False, limits_position=None, limits_speed=None,
@@ -680,4 +666,6 @@ def make_loop(guidance, env_cfg: RunwayConfig, link: GroundLink, clock, *, sysid
     fleet = FleetState(sysids, frame or RunwayFrame(), limits, failure_timeout, stale_after,
                        rejoin)
     return GuidanceLoop(guidance, env_cfg, link, fleet, clock, flight_log, **loop_kw)
+
+
 __all__ = ["NO_NEW_STATE", "GuidanceLoop", "make_loop"]
