@@ -32,7 +32,7 @@ hydra:
   searchpath:
     - file://${runway_rl_dir:}/sweeps   # multirun definitions: +sweep=NAME (from any directory)
   run:
-    dir: outputs/${name}/${now:%Y-%m-%d_%H-%M-%S}
+    dir: ${new_dir:'outputs/${name}/${now:%Y-%m-%d_%H-%M-%S}'}  # a fresh directory (runway_rl/output_dirs.py)
   sweep:
     dir: multirun/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${name}_${hydra.job.num}

@@ -27,6 +27,6 @@ device: cpu
 
 hydra:
   run:
-    dir: outputs/eval/${task_name:${name},${run},${checkpoint},${guidance}}/${guidance}/${now:%Y-%m-%d_%H-%M-%S}
+    dir: ${new_dir:'outputs/eval/${task_name:${name},${run},${checkpoint},${guidance}}/${guidance}/${now:%Y-%m-%d_%H-%M-%S}'}  # a fresh directory (runway_rl/output_dirs.py)
   job:
     chdir: false

@@ -15,6 +15,6 @@ threads: 1
 
 hydra:
   run:
-    dir: outputs/export/${now:%Y-%m-%d_%H-%M-%S}
+    dir: ${new_dir:'outputs/export/${now:%Y-%m-%d_%H-%M-%S}'}  # a fresh directory (runway_rl/output_dirs.py)
   job:
     chdir: false

@@ -53,6 +53,6 @@ device: cpu
 
 hydra:
   run:
-    dir: outputs/guide/${task_name:${name},${run},${checkpoint}}/${now:%Y-%m-%d_%H-%M-%S}
+    dir: ${new_dir:'outputs/guide/${task_name:${name},${run},${checkpoint}}/${now:%Y-%m-%d_%H-%M-%S}'}  # a fresh directory (runway_rl/output_dirs.py)
   job:
     chdir: false

@@ -41,6 +41,6 @@ device: cpu
 
 hydra:
   run:
-    dir: outputs/sitl/${name}/${now:%Y-%m-%d_%H-%M-%S}
+    dir: ${new_dir:'outputs/sitl/${name}/${now:%Y-%m-%d_%H-%M-%S}'}  # a fresh directory (runway_rl/output_dirs.py)
   job:
     chdir: false

@@ -135,10 +135,12 @@ def test_a_bad_key_is_reported_before_torch_is_imported(tmp_path, module, args, 
     assert res.stderr.startswith(line), res.stderr[-2000:]
 
 
-def test_output_dirs_are_named_after_the_runs_task(tmp_path):
+def test_output_dirs_are_named_after_the_runs_task(tmp_path, monkeypatch):
     """``run=results/outdoor2q`` writes under outputs/eval/outdoor2q/ and outputs/guide/outdoor2q/
     (the run's task, from its config.yaml), not under the default ``name`` (indoor1q)."""
     from hydra import compose, initialize_config_dir
+
+    monkeypatch.chdir(tmp_path)  # resolving a run dir creates it (runway_rl/output_dirs.py)
 
     import runway_rl.evaluation.cli_config  # the schemas the two configs extend
     import runway_rl.runtime.cli_config  # noqa: F401
@@ -156,6 +158,7 @@ def test_output_dirs_are_named_after_the_runs_task(tmp_path):
                              ("guide", "outputs/guide/outdoor2q/")):
             cfg = compose(conf, overrides=[f"run={run}"], return_hydra_config=True)
             assert str(cfg.hydra.run.dir).startswith(prefix), cfg.hydra.run.dir
+            assert (tmp_path / cfg.hydra.run.dir).is_dir()
         cfg = compose("evaluate", overrides=["+experiment=outdoor1q", "guidance=planner"],
                       return_hydra_config=True)
         assert str(cfg.hydra.run.dir).startswith("outputs/eval/outdoor1q/planner/")

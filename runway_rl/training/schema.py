@@ -86,6 +86,11 @@ class DemosConfig:
     dagger_lr: float = 1e-3
     dagger_bf16: str = "auto"  # fit in bfloat16: auto (if the CPU has it natively) | on | off
     dagger_threads: int = 0  # torch threads of the DAgger fits; 0: the run's cores (build.py)
+    # expert iteration after DAgger: the lookahead over the actor being fitted teaches it
+    improve_rounds: int = 0  # rounds (0: none); the best on the eval.curve_seed worlds is kept
+    improve_worlds: int = 64  # worlds flown per round
+    improve_fit_steps: int = 500  # supervised steps per round
+    improve_lr: float = 3e-5  # a small step: the labels move with the actor
 
 
 @dataclass
@@ -181,13 +186,16 @@ def register_configs() -> None:
     """The schema as ``base_train`` (every CLI's schema extends it), and the resolvers of
     conf/: ``${runway_rl_dir:}``, the repository's directory, which puts ``sweeps/`` on
     config.yaml's search path by its absolute path (``-m +sweep=NAME`` from any working
-    directory), and ``${task_name:...}`` (``runway_rl.cli.task_name``), which names the
-    output directories of evaluate and guide after a run's own task."""
+    directory), ``${task_name:...}`` (``runway_rl.cli.task_name``), which names the
+    output directories of evaluate and guide after a run's own task, and ``${new_dir:PATH}``
+    (``runway_rl.output_dirs``): a directory no other process writes into."""
     from runway_rl.cli import task_name
+    from runway_rl.output_dirs import new_dir
 
     ConfigStore.instance().store(name="base_train", node=TrainConfig)
     OmegaConf.register_new_resolver("runway_rl_dir", lambda: str(REPO_DIR), replace=True)
     OmegaConf.register_new_resolver("task_name", task_name, replace=True)
+    OmegaConf.register_new_resolver("new_dir", new_dir, replace=True)
 
 
 register_configs()
