@@ -217,7 +217,7 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
                     after_fit=None, warm_rounds: int = 0, warm_guidance: str | None = None,
                     warm_kwargs: dict | None = None, keep_warm_pairs: bool = False,
                     gain_weight: float = 0.0, repeat_prob: float = 0.0,
-                    **guidance_kwargs) -> list[dict]:
+                    select=None, **guidance_kwargs) -> list[dict]:
     """Run ``rounds`` DAgger rounds on ``actor`` (trained in place); returns one dict
     per round (round, beta, data, loss, success of the round's flights, seconds).
 
@@ -254,6 +254,13 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
     repeat_prob: the labelled rounds' flights repeat a quad's last command with this
     probability per step (``fly_round``); the last round, which only scores, does not. The
     rounds' scores, and so the actor kept, are those of the disturbed flights.
+
+    select: a callable that scores the actor as it is with a pair, compared as a tuple,
+    higher better (e.g. (success, −solve time) on worlds kept for selection): called with None before the first round and with
+    each completed round's index after its fit. The best-scoring weights, the starting
+    ones included, are kept instead of the flights' choice (above). Expert iteration
+    (``demos.improve_rounds``) uses it: its teacher moves with the actor, and a round can
+    make the actor worse.
 
     bf16: "on" fits under ``torch.autocast`` to bfloat16 (weights stay float32), "off"
     in float32, "auto" on when the CPU has native bf16 (~3x faster fits on an AMX Xeon).
@@ -325,6 +332,8 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
         start, t0 = saved["round"] + 1, t0 - saved["elapsed"]
         log.info("DAgger resumes after round %d of %d (%d pairs, from %s)", saved["round"],
                  rounds, len(data), store.dir)
+    if select is not None and saved is None:  # the starting weights compete too
+        best = (*select(None), copy.deepcopy(mlp.state_dict()))
     stop = should_stop if should_stop is not None else (lambda: False)
     for r in range(start, rounds + 1):
         if stop():
@@ -347,7 +356,7 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
             break
         o, a, success, solve_s, g = flown
         decisive = int((g > 0).sum())  # labels where the teacher overrode its base
-        if beta == 0.0 and (success, -solve_s) > best[:2]:
+        if select is None and beta == 0.0 and (success, -solve_s) > best[:2]:
             best = (success, -solve_s, copy.deepcopy(mlp.state_dict()))
         if r == rounds:  # the last flight only scores the last fit
             history.append({"round": r, "beta": beta, "flight_success": success,
@@ -387,6 +396,11 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
         log.info("DAgger round %d (beta %.1f): %d pairs, loss %.4f, round's flights %.1f %% "
                  "solved in %.2f s, %.0f s", r, beta, len(data), history[-1]["loss"],
                  100 * success, solve_s, history[-1]["seconds"])
+        if select is not None:
+            score = tuple(select(r))
+            history[-1]["selection_score"] = list(score)
+            if score > best[:2]:
+                best = (*score, copy.deepcopy(mlp.state_dict()))
         if store is not None:
             store.save_state({"round": r, "mlp": mlp.state_dict(), "optim": optim.state_dict(),
                               "sched": sched.state_dict(), "gen": gen.get_state(),
@@ -396,6 +410,12 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
             after_fit(r)
     if best[2] is not None:
         mlp.load_state_dict(best[2])
-        log.info("DAgger: kept the actor whose flights solved %.1f %% in %.2f s (last fit: "
-                 "%.1f %%)", 100 * best[0], -best[1], 100 * history[-1]["flight_success"])
+        if select is not None:
+            log.info("DAgger: kept the weights that scored %s on the selection (last fit: %s)",
+                     [round(float(x), 4) for x in best[:2]],
+                     next((h["selection_score"] for h in reversed(history)
+                           if "selection_score" in h), None))
+        else:
+            log.info("DAgger: kept the actor whose flights solved %.1f %% in %.2f s (last fit: "
+                     "%.1f %%)", 100 * best[0], -best[1], 100 * history[-1]["flight_success"])
     return history

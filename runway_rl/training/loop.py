@@ -305,6 +305,8 @@ def pretrain(run: Run, stop: GracefulStop, bar, logger: RunLogger) -> bool:
             warm_rounds=d.dagger_warm_rounds, warm_guidance="planner" if d.dagger_warm_rounds else None,
             warm_kwargs=warm_teacher_kwargs(d), keep_warm_pairs=d.dagger_keep_warm_pairs,
             gain_weight=d.dagger_gain_weight, repeat_prob=d.dagger_repeat_prob, **kwargs)
+        if d.improve_rounds:
+            run.state.pretraining += improve_by_lookahead(run, stop, bar, logger)
         run.learner.target_updater.hard_update()  # the target actor starts from the result
     n = d.pretrain_updates if run.demos is not None else 0
     while c["updates"] < n and not stop.requested:
@@ -318,6 +320,38 @@ def pretrain(run: Run, stop: GracefulStop, bar, logger: RunLogger) -> bool:
         log.info("pre-training done: %d DAgger rounds, %d updates on demonstrations (%.0f s)",
                  d.dagger_rounds, n, run.state.tick())
     return not stop.requested
+
+
+def improve_by_lookahead(run: Run, stop: GracefulStop, bar, logger: RunLogger) -> list[dict]:
+    """Expert iteration after DAgger (``demos.improve_rounds``): DAgger rounds whose teacher
+    is the one-step lookahead over the actor being fitted (``guidance=rollout`` with the
+    actor as its base: each candidate first command, then the actor, flown to the end in
+    copies of the world). Each label is the best one-step change to the current policy, so
+    the teacher moves with every fit, and the fits take small steps (``demos.improve_lr``,
+    ``improve_fit_steps``). Measured (RESULTS, "Session 19", "Session 23"): 0.4 s off
+    indoor 1Q, then the rounds drift, so the actor kept is the best of the start and
+    each round on the ``eval.curve_seed`` worlds (success, then solve time). Its rounds
+    are curve rows numbered after DAgger's; returns their history rows (``improve``: True)."""
+    from runway_rl.demos.dagger import dagger_pretrain
+
+    d, first = run.cfg.demos, run.cfg.demos.dagger_rounds
+
+    def select(r: int | None) -> tuple[float, float]:
+        if r is None:  # the starting actor: scored, not a curve row (the last DAgger row is it)
+            stats = evaluate_on_curve(run)
+        else:
+            stats = dagger_round_evaluation(run, first + r, logger)
+            _show(bar, stats, f"improvement {r + 1}/{d.improve_rounds} rounds")
+        solve = stats["solve_time_mean"]
+        return float(stats["success_rate"]), -float("inf") if solve is None else -float(solve)
+
+    rows = dagger_pretrain(
+        run.actor, demos_env_config(run.env_cfg, d), "rollout", rounds=d.improve_rounds,
+        worlds=d.improve_worlds, fit_steps=d.improve_fit_steps, batch_size=d.dagger_batch,
+        lr=d.improve_lr, bf16=d.dagger_bf16, fit_threads=dagger_threads(run.cfg),
+        should_stop=lambda: bool(stop.requested), seed=d.seed + run.cfg.seed + 2,
+        state_dir=dagger_dir(run.run_dir) / "improve", select=select, policy=run.actor)
+    return [{**h, "round": first + h["round"], "improve": True} for h in rows]
 
 
 def finish(run: Run, best: BestPolicy, logger: RunLogger) -> dict:

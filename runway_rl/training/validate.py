@@ -174,11 +174,16 @@ def validate_demos(cfg: DictConfig) -> None:
     for key in ("bc_weight", "bc_weight_final"):
         _need(d[key] is None or d[key] >= 0, f"demos.{key}", "must be >= 0", d[key])
     for key in ("share_anneal_updates", "bc_anneal_updates", "pretrain_updates",
-                "dagger_rounds", "dagger_threads"):
+                "dagger_rounds", "dagger_threads", "improve_rounds"):
         _need(d[key] >= 0, f"demos.{key}", "must be >= 0", d[key])
-    for key in ("dagger_worlds", "dagger_fit_steps", "dagger_batch"):
+    for key in ("dagger_worlds", "dagger_fit_steps", "dagger_batch", "improve_worlds",
+                "improve_fit_steps"):
         _need(d[key] >= 1, f"demos.{key}", "must be >= 1", d[key])
     _need(d.dagger_lr > 0, "demos.dagger_lr", "must be > 0", d.dagger_lr)
+    _need(d.improve_lr > 0, "demos.improve_lr", "must be > 0", d.improve_lr)
+    _need(d.improve_rounds == 0 or d.dagger_rounds >= 1, "demos.improve_rounds",
+          "needs DAgger first (demos.dagger_rounds >= 1: the lookahead improves an actor that "
+          "flies the task)", d.improve_rounds)
     _need(d.dagger_gain_weight >= 0, "demos.dagger_gain_weight", "must be >= 0",
           d.dagger_gain_weight)
     _need(0 <= d.dagger_repeat_prob < 1, "demos.dagger_repeat_prob", "must lie in [0, 1)",
