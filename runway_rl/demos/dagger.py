@@ -334,6 +334,8 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
                  rounds, len(data), store.dir)
     if select is not None and saved is None:  # the starting weights compete too
         best = (*select(None), copy.deepcopy(mlp.state_dict()))
+        log.info("DAgger: the starting weights score %s on the selection",
+                 [round(float(x), 4) for x in best[:2]])
     stop = should_stop if should_stop is not None else (lambda: False)
     for r in range(start, rounds + 1):
         if stop():
