@@ -113,3 +113,49 @@ def test_improve_rounds_need_dagger_first():
         validate_config(compose(*TINY, "demos.improve_rounds=1", "demos.improve_lr=0.0"))
     with pytest.raises(ConfigError, match=r"demos.improve_worlds must be >= 1"):
         validate_config(compose(*TINY, "demos.improve_rounds=1", "demos.improve_worlds=0"))
+
+
+def test_a_run_stopped_in_the_improvement_rounds_resumes_them(tmp_path, monkeypatch, caplog):
+    """Ctrl-C once the first improvement round is saved: ``resume=`` continues the improvement
+    after that round (DAgger's own rounds are not redone), and the run ends as usual."""
+    import os
+    import signal
+
+    from conftest import TINY, compose
+
+    from runway_rl.demos import dagger
+    from runway_rl.training.interrupt import StopRequested
+    from runway_rl.training.loop import dagger_dir, train
+    from runway_rl.training.resume import prepare_run
+
+    real = dagger.dagger_pretrain
+
+    def interrupted(*args, **kwargs):
+        if args[2] != "rollout":
+            return real(*args, **kwargs)
+        ask, calls = kwargs["should_stop"], []
+
+        def should_stop():  # Ctrl-C in improvement round 1, once round 0 is saved
+            if not calls and (kwargs["state_dir"] / "state.pt").exists():
+                calls.append(1)
+                os.kill(os.getpid(), signal.SIGINT)
+            return ask()
+
+        return real(*args, **{**kwargs, "should_stop": should_stop})
+
+    monkeypatch.setattr(dagger, "dagger_pretrain", interrupted)
+    run_dir = tmp_path / "run"
+    over = [*TINY, "demos.improve_rounds=2", "demos.improve_worlds=2", "demos.improve_fit_steps=3"]
+    cfg, run, _ = prepare_run(compose(*over), run_dir=run_dir)
+    with pytest.raises(StopRequested):
+        train(cfg, run)
+    state = dagger_dir(run) / "improve" / "state.pt"
+    assert state.exists() and torch.load(state, weights_only=False)["round"] == 0
+    monkeypatch.setattr(dagger, "dagger_pretrain", real)
+    cfg, run, resume = prepare_run(compose(*over, f"resume={run}"), overrides=[])
+    with caplog.at_level("INFO", logger="runway_rl.demos"):
+        result = train(cfg, run, resume=resume)
+    assert "DAgger resumes after round 0 of 2" in caplog.text  # the improvement's
+    assert "DAgger resumes after round 0 of 1" in caplog.text  # DAgger's: only its last score
+    assert [r["round"] for r in result["pretraining"] if r.get("improve")] == [1, 2, 3]
+    assert not dagger_dir(run).exists() and (run / "eval.json").exists()
