@@ -256,11 +256,11 @@ def dagger_pretrain(actor, env_cfg: RunwayConfig, guidance: str, *, rounds: int,
     rounds' scores, and so the actor kept, are those of the disturbed flights.
 
     select: a callable that scores the actor as it is with a pair, compared as a tuple,
-    higher better (e.g. (success, −solve time) on worlds kept for selection): called with None before the first round and with
-    each completed round's index after its fit. The best-scoring weights, the starting
-    ones included, are kept instead of the flights' choice (above). Expert iteration
-    (``demos.improve_rounds``) uses it: its teacher moves with the actor, and a round can
-    make the actor worse.
+    higher better (e.g. (success, −solve time) on worlds kept for selection). It is called
+    with None before the first round and with each completed round's index after its fit.
+    The best-scoring weights, the starting ones included, are kept instead of the flights'
+    choice (above). Expert iteration (``demos.improve_rounds``) uses it: its teacher moves
+    with the actor, and a round can make the actor worse.
 
     bf16: "on" fits under ``torch.autocast`` to bfloat16 (weights stay float32), "off"
     in float32, "auto" on when the CPU has native bf16 (~3x faster fits on an AMX Xeon).

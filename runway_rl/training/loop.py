@@ -328,8 +328,8 @@ def improve_by_lookahead(run: Run, stop: GracefulStop, bar, logger: RunLogger) -
     actor as its base: each candidate first command, then the actor, flown to the end in
     copies of the world). Each label is the best one-step change to the current policy, so
     the teacher moves with every fit, and the fits take small steps (``demos.improve_lr``,
-    ``improve_fit_steps``). Measured (RESULTS, "Session 19", "Session 23"): 0.4 s off
-    indoor 1Q, then the rounds drift, so the actor kept is the best of the start and
+    ``improve_fit_steps``). Measured (RESULTS, "Session 19", "Session 23"): 0.5-0.7 s off
+    indoor 1Q (two seeds), but the rounds drift, so the actor kept is the best of the start and
     each round on the ``eval.curve_seed`` worlds (success, then solve time). Its rounds
     are curve rows numbered after DAgger's; returns their history rows (``improve``: True)."""
     from runway_rl.demos.dagger import dagger_pretrain
@@ -337,7 +337,7 @@ def improve_by_lookahead(run: Run, stop: GracefulStop, bar, logger: RunLogger) -
     d, first = run.cfg.demos, run.cfg.demos.dagger_rounds
 
     def select(r: int | None) -> tuple[float, float]:
-        if r is None:  # the starting actor: scored, not a curve row (the last DAgger row is it)
+        if r is None:  # the starting actor (DAgger's pick): scored, not a curve row
             stats = evaluate_on_curve(run)
         else:
             stats = dagger_round_evaluation(run, first + r, logger)
