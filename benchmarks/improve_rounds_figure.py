@@ -1,8 +1,9 @@
 """Figure: the curve worlds' solve time over DAgger's rounds and the expert-iteration rounds
 after them (``demos.improve_rounds``), one line per run, the planner on the same worlds.
 
-Each run's ``learning_curve.csv`` holds a row per round (``dagger_round``) on the 64
-``eval.curve_seed`` worlds, and the first row after pre-training is the actor kept.
+Each run's ``learning_curve.csv`` holds a row per round (``dagger_round``) on the
+``eval.curve_seed`` worlds, and the first row after pre-training is the actor kept. The task
+and the curve worlds are the first run's (its ``config.yaml`` beside the curve).
 
     .venv/bin/python benchmarks/improve_rounds_figure.py \\
         --curves results/indoor1q_improved/learning_curve.csv \\
@@ -13,19 +14,20 @@ Each run's ``learning_curve.csv`` holds a row per round (``dagger_round``) on th
 from __future__ import annotations
 
 import argparse
-import csv
 from pathlib import Path
 
 
-def rounds(path: Path) -> tuple[list[tuple[int, float, float]], float]:
-    """([(round, success, solve s)] of the rounds, the kept actor's solve s)."""
-    with open(path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    out = [(int(float(r["dagger_round"])), float(r["success_rate"]),
-            float(r["solve_time_mean"]) if r["solve_time_mean"] else float("nan"))
-           for r in rows if r.get("dagger_round")]
-    after = [r for r in rows if not r.get("dagger_round") and r["solve_time_mean"]]
-    return out, float(after[0]["solve_time_mean"])
+def rounds(path: Path) -> tuple[list[tuple[int, float]], float]:
+    """([(round, solve s)] of the rounds, the kept actor's solve s: the first evaluation
+    after pre-training)."""
+    from runway_rl.training.artifacts import read_curve, without_dagger_rounds
+
+    rows = read_curve(path)
+    out = [(int(r["dagger_round"]), r["solve_time_mean"]) for r in rows
+           if r.get("dagger_round") is not None]
+    kept = next(r["solve_time_mean"] for r in without_dagger_rounds(rows)
+                if r["solve_time_mean"] is not None)
+    return out, kept
 
 
 def main() -> None:
@@ -41,19 +43,22 @@ def main() -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from omegaconf import OmegaConf
 
-    from runway_rl.envs import preset
     from runway_rl.evaluation.harness import evaluate
     from runway_rl.guidance import make_guidance
+    from runway_rl.training.validate import env_config
 
-    cfg = preset("indoor")  # indoor 1Q, the task of these runs
-    planner = evaluate(cfg, make_guidance("planner", cfg), n_worlds=64, seed=777,
-                       dynamics="dynamics")["solve_time_mean"]
+    # the task and the curve worlds of the first run (its config.yaml beside the curve)
+    run_cfg = OmegaConf.load(args.curves[0].parent / "config.yaml")
+    cfg, ev = env_config(run_cfg), run_cfg.eval
+    planner = evaluate(cfg, make_guidance("planner", cfg), n_worlds=ev.n_worlds,
+                       seed=ev.curve_seed, dynamics=ev.dynamics)["solve_time_mean"]
     fig, ax = plt.subplots(figsize=(7.5, 4.2))
     for path, label in zip(args.curves, args.labels, strict=True):
         rs, kept = rounds(path)
-        xs = [r for r, _, _ in rs if r >= 6]
-        ys = [s for r, _, s in rs if r >= 6]
+        xs = [r for r, _ in rs if r >= 6]
+        ys = [s for r, s in rs if r >= 6]
         line, = ax.plot(xs, ys, "o-", ms=4, label=f"{label} (kept: {kept:.2f} s)")
         ax.axhline(kept, color=line.get_color(), ls=":", lw=1)
     ax.axhline(planner, color="k", ls="--", lw=1, label=f"planner ({planner:.2f} s)")
@@ -62,8 +67,9 @@ def main() -> None:
     ax.text(args.dagger_rounds - 0.6, ax.get_ylim()[1], "DAgger (planner teaches) ", va="top",
             ha="right", fontsize=8)
     ax.set_xlabel("round")
-    ax.set_ylabel("solve time on the 64 curve worlds, s")
-    ax.set_title("indoor 1Q: DAgger, then the lookahead over the actor teaches it", fontsize=10)
+    ax.set_ylabel(f"solve time on the {ev.n_worlds} curve worlds, s")
+    ax.set_title(f"{run_cfg.name}: DAgger, then the lookahead over the actor teaches it",
+                 fontsize=10)
     ax.legend(fontsize=8, loc="lower left")
     fig.tight_layout()
     args.out.parent.mkdir(parents=True, exist_ok=True)
