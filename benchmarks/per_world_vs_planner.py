@@ -3,12 +3,12 @@
 A mean solve time hides where the time goes. This flies the policy and the planner
 (``replan=event``, the Table 1 baseline) on the same seeded worlds, in dynamics mode, without a
 failure. For every world both finish it takes the difference policy − planner, in s. It
-writes a JSON summary (counts faster / equal / slower, quantiles, the mean with the k
-slowest worlds left out, the slowest worlds) and a figure: the differences sorted, one line
+writes a JSON summary (counts faster / equal / slower, quantiles, the mean with a paired
+bootstrap 95 % interval and with the k slowest worlds left out, the slowest worlds) and a figure: the differences sorted, one line
 per run.
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/per_world_vs_planner.py \\
-        --runs results/indoor1q_improved results/indoor1q --labels "expert iteration" default \\
+        --runs results/indoor1q_improved12x128 results/indoor1q --labels "12 x 128" default \\
         --out figures/per_world_vs_planner.png --json benchmarks/results/per_world_vs_planner.json
 
 The worlds are the run's ``eval.seed`` (256 by default, as its eval.json). Solve times are
@@ -39,6 +39,15 @@ def per_world_solve(cfg, guidance, n_worlds: int, seed: int) -> tuple[torch.Tens
     return out["success"].cpu(), out["solve_time"].cpu().double()
 
 
+def bootstrap_ci(d: torch.Tensor, resamples: int = 10_000, seed: int = 0) -> list[float]:
+    """95 % interval of the mean of d [N] (s): the worlds resampled with replacement (paired:
+    each world keeps both its flights), a fixed generator."""
+    g = torch.Generator().manual_seed(seed)
+    idx = torch.randint(d.numel(), (resamples, d.numel()), generator=g)
+    means = d[idx].mean(1)
+    return [round(float(x), 4) for x in torch.quantile(means, torch.tensor([0.025, 0.975], dtype=d.dtype))]
+
+
 def compare(policy_ok, policy_s, planner_ok, planner_s) -> dict:
     """Summary of policy − planner over the worlds both finish (s)."""
     both = policy_ok & planner_ok
@@ -56,6 +65,7 @@ def compare(policy_ok, policy_s, planner_ok, planner_s) -> dict:
         "slower": int((d > eps).sum()),
         "quantiles_s": {f"{float(p):.2f}": round(float(v), 3) for p, v in zip(q, torch.quantile(d, q))},
         "mean_diff_s": float(d.mean()),
+        "mean_diff_ci95_s": bootstrap_ci(d),
         "mean_diff_without_slowest_s": {str(k): float(desc[k:].mean()) for k in TRIMS if k < d.numel()},
         "slowest_worlds": [[int(w), round(float(policy_s[w] - planner_s[w]), 2)]
                            for w in worst[:10].tolist() if bool(both[w])],
@@ -93,7 +103,7 @@ def main() -> None:
         s.update(run=str(run), seed=int(ev.seed))
         summaries[label] = s
         print(f"{label}: {s['faster']} worlds faster, {s['equal']} equal, {s['slower']} slower than "
-              f"the planner; mean {s['mean_diff_s']:+.3f} s, without the 5 slowest "
+              f"the planner; mean {s['mean_diff_s']:+.3f} s (95 % {s['mean_diff_ci95_s']}), without the 5 slowest "
               f"{s['mean_diff_without_slowest_s'].get('5', float('nan')):+.3f} s")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
