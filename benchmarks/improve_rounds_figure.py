@@ -47,6 +47,7 @@ def main() -> None:
 
     from runway_rl.evaluation.harness import evaluate
     from runway_rl.guidance import make_guidance
+    from runway_rl.reporting.save import write_figure
     from runway_rl.training.validate import env_config
 
     # the task and the curve worlds of the first run (its config.yaml beside the curve)
@@ -72,9 +73,7 @@ def main() -> None:
                  fontsize=10)
     ax.legend(fontsize=8, loc="lower left")
     fig.tight_layout()
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(args.out, dpi=120)
-    print(f"wrote {args.out}")
+    print(f"wrote {write_figure(fig, args.out, dpi=120)}")
 
 
 if __name__ == "__main__":

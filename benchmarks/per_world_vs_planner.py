@@ -113,6 +113,8 @@ def main() -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from runway_rl.reporting.save import write_figure
+
     fig, ax = plt.subplots(figsize=(7.5, 4.2))
     for label, s in summaries.items():
         d = s["diffs_sorted_s"]
@@ -126,9 +128,7 @@ def main() -> None:
     ax.set_title("Per world against the planner (dynamics mode, no failure)")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(args.out, dpi=120)
-    print(f"wrote {args.out}")
+    print(f"wrote {write_figure(fig, args.out, dpi=120)}")
 
 
 if __name__ == "__main__":
