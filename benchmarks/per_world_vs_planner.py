@@ -28,14 +28,9 @@ TRIMS = (0, 1, 3, 5, 10)  # slowest worlds left out of the trimmed means
 
 def per_world_solve(cfg, guidance, n_worlds: int, seed: int) -> tuple[torch.Tensor, torch.Tensor]:
     """(success [B] bool, solve time [B] s) of ``guidance`` on the seeded worlds, no failure."""
-    from runway_rl.envs import RunwayInspectionEnv
-    from runway_rl.evaluation.harness import run_episodes
-    from runway_rl.evaluation.initial_conditions import initial_positions
+    from runway_rl.evaluation.harness import fly_seeded_worlds
 
-    env = RunwayInspectionEnv(cfg, batch_size=n_worlds, seed=seed)
-    init = initial_positions(cfg, n_worlds, seed)
-    never = torch.full((n_worlds, cfg.n_agents), -1, dtype=torch.int64)
-    out = run_episodes(env, guidance, init, never)
+    out = fly_seeded_worlds(cfg, guidance, n_worlds, seed)[1]
     return out["success"].cpu(), out["solve_time"].cpu().double()
 
 
@@ -53,7 +48,7 @@ def compare(policy_ok, policy_s, planner_ok, planner_s) -> dict:
     both = policy_ok & planner_ok
     d = (policy_s - planner_s)[both]
     worst = torch.argsort(torch.where(both, policy_s - planner_s, -torch.inf), descending=True)
-    desc = torch.sort(d, descending=True).values
+    asc = torch.sort(d).values
     q = torch.tensor([0.0, 0.1, 0.25, 0.5, 0.75, 0.9, 1.0], dtype=d.dtype)
     eps = 1e-6  # s: the times are whole steps of 0.2 s
     return {
@@ -66,10 +61,11 @@ def compare(policy_ok, policy_s, planner_ok, planner_s) -> dict:
         "quantiles_s": {f"{float(p):.2f}": round(float(v), 3) for p, v in zip(q, torch.quantile(d, q))},
         "mean_diff_s": float(d.mean()),
         "mean_diff_ci95_s": bootstrap_ci(d),
-        "mean_diff_without_slowest_s": {str(k): float(desc[k:].mean()) for k in TRIMS if k < d.numel()},
+        "mean_diff_without_slowest_s": {str(k): float(asc[:asc.numel() - k].mean())
+                                        for k in TRIMS if k < asc.numel()},
         "slowest_worlds": [[int(w), round(float(policy_s[w] - planner_s[w]), 2)]
                            for w in worst[:10].tolist() if bool(both[w])],
-        "diffs_sorted_s": [round(float(x), 3) for x in torch.sort(d).values],
+        "diffs_sorted_s": [round(float(x), 3) for x in asc],
     }
 
 

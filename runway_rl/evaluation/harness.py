@@ -64,6 +64,16 @@ def run_episodes(env: RunwayInspectionEnv, guidance, init_pos: torch.Tensor,
     return stats.per_world()
 
 
+def fly_seeded_worlds(cfg: RunwayConfig, guidance, n_worlds: int, seed: int, fail=None,
+                      device=None) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    """Fly ``guidance`` on the ``n_worlds`` worlds of ``seed`` (starts and failures as in
+    ``initial_conditions``; ``fail`` a parsed failure spec or None). cfg is used as given
+    (``evaluation_config`` first). Returns (init_pos [B, Q, 2] m, ``EpisodeStats.per_world()``)."""
+    env = RunwayInspectionEnv(cfg, batch_size=n_worlds, device=device, seed=seed)
+    init_pos = initial_positions(cfg, n_worlds, seed)
+    return init_pos, run_episodes(env, guidance, init_pos, failure_steps(cfg, n_worlds, fail, seed))
+
+
 def evaluate(env_cfg: RunwayConfig, guidance, *, n_worlds: int = 256, seed: int = 2024,
              dynamics: str | None = None, failure=None, device=None,
              max_steps: int | None = None) -> dict:
@@ -81,9 +91,7 @@ def evaluate(env_cfg: RunwayConfig, guidance, *, n_worlds: int = 256, seed: int 
         raise ValueError(f"n_worlds must be an integer >= 1, got {n_worlds!r}")
     cfg = evaluation_config(env_cfg, dynamics, max_steps)
     fail = parse_failure(failure, cfg)
-    env = RunwayInspectionEnv(cfg, batch_size=n_worlds, device=device, seed=seed)
-    init_pos = initial_positions(cfg, n_worlds, seed)
-    per_world = run_episodes(env, guidance, init_pos, failure_steps(cfg, n_worlds, fail, seed))
+    init_pos, per_world = fly_seeded_worlds(cfg, guidance, n_worlds, seed, fail, device)
     out = summarize(per_world)
     bound = solve_time_lower_bound(cfg, init_pos)
     ok = per_world["success"].cpu()
@@ -96,4 +104,4 @@ def evaluate(env_cfg: RunwayConfig, guidance, *, n_worlds: int = 256, seed: int 
             for k, v in out.items()}
 
 
-__all__ = ["evaluate", "evaluation_config", "run_episodes"]
+__all__ = ["evaluate", "evaluation_config", "fly_seeded_worlds", "run_episodes"]
