@@ -11,8 +11,9 @@ per run.
         --runs results/indoor1q_improved12x128 results/indoor1q --labels "12 x 128" default \\
         --out figures/per_world_vs_planner.png --json benchmarks/results/per_world_vs_planner.json
 
-The worlds are the run's ``eval.seed`` (256 by default, as its eval.json). Solve times are
-whole steps (dt = 0.2 s), so many worlds tie.
+The worlds are the run's ``eval.seed`` (256 by default, as its eval.json), or ``--seed`` /
+``--worlds``. A run may be an ensemble's directory (``python -m runway_rl.ensemble``). Solve
+times are whole steps (dt = 0.2 s), so many worlds tie.
 """
 
 from __future__ import annotations
@@ -74,29 +75,31 @@ def main() -> None:
     p.add_argument("--runs", type=Path, nargs="+", required=True, help="run dirs (policy.pt)")
     p.add_argument("--labels", nargs="+", required=True)
     p.add_argument("--worlds", type=int, default=None, help="default: the run's eval.final_n_worlds")
+    p.add_argument("--seed", type=int, default=None,
+                   help="the worlds' seed (default: the run's eval.seed); another seed flies "
+                        "worlds no run was evaluated or selected on")
     p.add_argument("--out", type=Path, default=Path("figures/per_world_vs_planner.png"))
     p.add_argument("--json", type=Path, default=None)
     args = p.parse_args()
     if len(args.labels) != len(args.runs):
         p.error(f"--labels needs one label per run ({len(args.runs)}), got {len(args.labels)}")
     torch.set_num_threads(1)
-    from omegaconf import OmegaConf
-
     from runway_rl.evaluation.harness import evaluation_config
     from runway_rl.guidance import make_guidance
-    from runway_rl.training.artifacts import load_policy
+    from runway_rl.training.artifacts import load_policy, run_config
 
     summaries, planners = {}, {}
     for run, label in zip(args.runs, args.labels, strict=True):
-        actor, env_cfg = load_policy(run)
-        ev = OmegaConf.load(run / "config.yaml").eval
+        actor, env_cfg = load_policy(run)  # a run directory or an ensemble's
+        ev = run_config(run).eval
         cfg = evaluation_config(env_cfg, "dynamics", None)
         n = args.worlds or int(ev.final_n_worlds)
-        key = (repr(cfg), n, int(ev.seed))
+        seed = int(ev.seed) if args.seed is None else args.seed
+        key = (repr(cfg), n, seed)
         if key not in planners:  # runs of one task share the planner's flights
-            planners[key] = per_world_solve(cfg, make_guidance("planner", cfg), n, int(ev.seed))
-        s = compare(*per_world_solve(cfg, actor, n, int(ev.seed)), *planners[key])
-        s.update(run=str(run), seed=int(ev.seed))
+            planners[key] = per_world_solve(cfg, make_guidance("planner", cfg), n, seed)
+        s = compare(*per_world_solve(cfg, actor, n, seed), *planners[key])
+        s.update(run=str(run), seed=seed)
         summaries[label] = s
         print(f"{label}: {s['faster']} worlds faster, {s['equal']} equal, {s['slower']} slower than "
               f"the planner; mean {s['mean_diff_s']:+.3f} s (95 % {s['mean_diff_ci95_s']}), without the 5 slowest "
@@ -121,7 +124,9 @@ def main() -> None:
     ax.set_yscale("symlog", linthresh=1.0)
     ax.set_xlabel("worlds both finish, sorted")
     ax.set_ylabel("policy − planner solve time (s)")
-    ax.set_title("Per world against the planner (dynamics mode, no failure)")
+    worlds = sorted({(v["worlds"], v["seed"]) for v in summaries.values()})
+    where = ", ".join(f"{w} worlds of seed {sd}" for w, sd in worlds)
+    ax.set_title(f"Per world against the planner ({where}; dynamics, no failure)", fontsize=10)
     ax.legend(fontsize=8)
     fig.tight_layout()
     print(f"wrote {write_figure(fig, args.out, dpi=120)}")

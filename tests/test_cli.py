@@ -75,6 +75,7 @@ def test_argparse_clis_report_one_line(capsys):
     ("runway_rl.guide", ["bogus=1"], "error: bogus: unknown key (known: env, "),
     ("runway_rl.sitl", ["vehicles=two"], "error: vehicles: "),
     ("runway_rl.export", ["format=7", "bogus=1"], "error: bogus: unknown key "),
+    ("runway_rl.ensemble", ["runs=[]", "out=x"], "error: runs must list the member run "),
 ])
 def test_cli_prints_one_line_and_exits_2(tmp_path, module, args, line):
     env = {**os.environ, "OMP_NUM_THREADS": "1"}

@@ -268,7 +268,7 @@ def test_the_copies_run_the_actor_as_a_tensor_function_with_the_modules_actions(
 
     actor, cfg = load_policy("results/indoor1q")
     ro = RolloutPlanner(cfg, policy=actor)
-    obs_dim = ro._actor_parts[0][0].in_features
+    obs_dim = RunwayInspectionEnv(cfg, batch_size=1).obs_dim
     obs = torch.randn(37, 1, obs_dim, generator=torch.Generator().manual_seed(0))
     td = TensorDict({"agents": TensorDict({"observation": obs}, batch_size=(37, 1))},
                     batch_size=(37,))

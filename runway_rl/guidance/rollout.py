@@ -97,12 +97,16 @@ class RolloutPlanner(Guidance):
         # (MLP, low, high): the actor as a tensor function, so the copies' steps skip the
         # TensorDict modules' dispatch (~0.5 ms of ~3 ms per step of 9 copies, indoor 1Q on one
         # core). torchrl only where a policy flies: the planner needs none.
-        self._actor_parts = self._squash = None
+        self._act = None  # obs [N, O] -> action [N, A] m/s²
         if policy is not None:
+            from runway_rl.d4pg.median_ensemble import MedianEnsembleActor
             from runway_rl.d4pg.networks import policy_parts, squash
 
-            self._actor_parts = policy_parts(policy)  # (a ValueError if not make_actor's)
-            self._squash = squash
+            if isinstance(policy, MedianEnsembleActor):
+                self._act = policy.act
+            else:
+                mlp, low, high = policy_parts(policy)  # (a ValueError if not make_actor's)
+                self._act = lambda obs: squash(mlp(obs), low, high)
         if compact_every < 1:
             raise ValueError(f"compact_every must be >= 1, got {compact_every!r}")
         self.base_kwargs = {"margin": margin, "backoff": backoff, "replan": "step",
@@ -172,9 +176,8 @@ class RolloutPlanner(Guidance):
         return self.base
 
     def _policy_step(self, td: TensorDictBase) -> TensorDictBase:
-        mlp, low, high = self._actor_parts
         with torch.no_grad():
-            td.set(ACTION, self._squash(mlp(td.get(OBS)), low, high))
+            td.set(ACTION, self._act(td.get(OBS)))
         return td
 
     def finish_steps(self, td: TensorDictBase, first: torch.Tensor) -> torch.Tensor:

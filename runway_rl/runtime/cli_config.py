@@ -1,7 +1,8 @@
-"""Typed schemas of ``conf/guide.yaml``, ``conf/sitl.yaml`` and ``conf/export.yaml``.
+"""Typed schemas of ``conf/guide.yaml``, ``conf/sitl.yaml``, ``conf/export.yaml`` and
+``conf/ensemble.yaml``.
 
-Registered in Hydra's ConfigStore as ``base_guide``, ``base_sitl``, ``base_export``. The
-guide and SITL schemas extend the training schema so that ``+experiment=NAME`` overlays
+Registered in Hydra's ConfigStore as ``base_guide``, ``base_sitl``, ``base_export`` and
+``base_ensemble``. The guide and SITL schemas extend the training schema so that ``+experiment=NAME`` overlays
 compose unchanged; an unknown key or a wrong type fails at composition, naming the key,
 and ``check_*`` reject bad values with one line naming the key.
 """
@@ -100,6 +101,15 @@ class ExportConfig:
     threads: int = 1
 
 
+@dataclass
+class EnsembleConfig:
+    runs: list[str] = field(default_factory=list)  # member run directories (policy.pt)
+    out: str | None = None  # the ensemble's directory: ensemble.json, eval.json, eval.md
+    combine: str = "median"
+    baselines: bool = True  # also fly the classical baselines on the same worlds (eval.json)
+    threads: int = 1
+
+
 def _positive(cfg, key: str, allow_zero: bool = False) -> None:
     v = cfg[key]
     ok = isinstance(v, (int, float)) and math.isfinite(v) and (v >= 0 if allow_zero else v > 0)
@@ -153,5 +163,6 @@ def check_sitl(cfg) -> None:
 ConfigStore.instance().store(name="base_guide", node=GuideConfig)
 ConfigStore.instance().store(name="base_sitl", node=SitlConfig)
 ConfigStore.instance().store(name="base_export", node=ExportConfig)
+ConfigStore.instance().store(name="base_ensemble", node=EnsembleConfig)
 
-__all__ = ["ExportConfig", "GuideConfig", "SitlConfig", "check_guide", "check_sitl"]
+__all__ = ["EnsembleConfig", "ExportConfig", "GuideConfig", "SitlConfig", "check_guide", "check_sitl"]

@@ -39,14 +39,15 @@ class TorchPolicyFunction:
 
 def observation_policy(guidance):
     """The tensor function of ``guidance`` if it is a trained policy (torch actor of
-    ``make_actor``, or an ``OnnxActor``'s ``act``), else None (a classical guidance:
-    TensorDict path)."""
+    ``make_actor``, or the ``act`` of an ``OnnxActor`` or a ``MedianEnsembleActor``), else
+    None (a classical guidance: TensorDict path)."""
+    from runway_rl.d4pg.median_ensemble import MedianEnsembleActor
     from runway_rl.guidance.base import Guidance
     from runway_rl.runtime.onnx_actor import OnnxActor  # onnxruntime itself loads lazily
 
     if isinstance(guidance, Guidance):
         return None
-    if isinstance(guidance, OnnxActor):
+    if isinstance(guidance, (OnnxActor, MedianEnsembleActor)):
         return guidance.act
     try:
         return TorchPolicyFunction(guidance)

@@ -3,12 +3,16 @@
 A run directory (and ``results/NAME/``) holds: ``policy.pt`` (actor state dict + what
 is needed to rebuild it), ``config.yaml`` (resolved config), ``eval.json`` (final
 evaluation) and ``learning_curve.csv`` (periodic evaluation). ``load_policy`` accepts a
-run directory, a ``policy.pt`` file or a checkpoint directory.
+run directory, a ``policy.pt`` file or a checkpoint directory, and an ensemble's directory:
+``ensemble.json`` naming trained run directories (relative to it), flown as one policy
+(``d4pg.median_ensemble``; written by ``python -m runway_rl.ensemble``).
 """
 
 from __future__ import annotations
 
 import csv
+import json
+import os
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,10 +23,13 @@ from runway_rl.envs import RunwayConfig
 from runway_rl.reporting.records import write_json  # the one JSON writer (eval.json, best.json)
 
 POLICY_FILE = "policy.pt"
+ENSEMBLE_FILE = "ensemble.json"
+COMBINES = ("median",)
 ARTEFACTS = ("policy.pt", "config.yaml", "eval.json", "learning_curve.csv", "best.json",
              "resumes.yaml")
-__all__ = ["ARTEFACTS", "POLICY_FILE", "PolicyArtefact", "export", "load_policy", "read_curve",
-           "write_curve", "write_json"]
+__all__ = ["ARTEFACTS", "ENSEMBLE_FILE", "POLICY_FILE", "PolicyArtefact", "ensemble_members",
+           "ensemble_of", "export", "load_policy", "read_curve", "run_config", "write_curve", "write_ensemble",
+           "write_json"]
 
 
 def actor_hidden(algo) -> list[int]:
@@ -72,6 +79,8 @@ def load_policy(path: str | Path):
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"no such run, policy file or checkpoint: {path}")
+    if (path / ENSEMBLE_FILE).is_file():
+        return load_ensemble(path)
     policy_file = path / POLICY_FILE if path.is_dir() else path
     if policy_file.is_file():
         actor, art = PolicyArtefact.load(policy_file)
@@ -85,6 +94,80 @@ def load_policy(path: str | Path):
     actor = art.build()
     actor.load_state_dict(state["actor"])
     return actor, art.env
+
+
+def write_ensemble(out: Path, members, combine: str = "median") -> Path:
+    """Write ``out/ensemble.json``: the member run directories (stored relative to ``out``)
+    and how their actions combine. Checks that every member loads and that all fly one task."""
+    out = Path(out)
+    if combine not in COMBINES:
+        raise ValueError(f"combine must be one of {list(COMBINES)} (got {combine!r})")
+    members = [Path(m) for m in members]
+    _load_members(members, out)  # raises, naming the member, before anything is written
+    doc = {"combine": combine, "members": [os.path.relpath(m.resolve(), out.resolve())
+                                           for m in members]}
+    return write_json(out / ENSEMBLE_FILE, doc)
+
+
+def ensemble_members(path: Path) -> list[Path]:
+    """The member run directories of the ensemble in directory ``path``."""
+    path = Path(path)
+    try:
+        doc = json.loads((path / ENSEMBLE_FILE).read_text())
+        members, combine = list(doc["members"]), doc.get("combine", "median")
+    except (json.JSONDecodeError, KeyError, TypeError) as err:
+        raise ValueError(f"{path / ENSEMBLE_FILE}: not an ensemble file ({err})") from None
+    if combine not in COMBINES:
+        raise ValueError(f"{path / ENSEMBLE_FILE}: combine must be one of {list(COMBINES)} "
+                         f"(got {combine!r})")
+    return [path / m for m in members]
+
+
+def load_ensemble(path: Path):
+    """``(MedianEnsembleActor, env_cfg)`` of the ensemble in directory ``path``."""
+    return ensemble_of(ensemble_members(path), path)
+
+
+def ensemble_of(members, where: Path | str = "(new)"):
+    """``(MedianEnsembleActor, env_cfg)`` of member run directories (``where`` names the
+    ensemble in errors)."""
+    from runway_rl.d4pg.median_ensemble import MedianEnsembleActor
+
+    actors, env_cfg = _load_members([Path(m) for m in members], Path(where))
+    return MedianEnsembleActor(actors), env_cfg
+
+
+def _load_members(members: list[Path], where: Path):
+    """The members' actors and their one task; a ValueError naming the member that is
+    missing, is itself an ensemble, or was trained on another task."""
+    if not members:
+        raise ValueError(f"ensemble {where}: no members")
+    actors, env_cfg = [], None
+    for m in members:
+        if not (m / POLICY_FILE).is_file():
+            what = "an ensemble" if (m / ENSEMBLE_FILE).is_file() else f"no {POLICY_FILE}"
+            raise ValueError(f"ensemble {where}: member {m} is not a trained run ({what})")
+        actor, cfg = load_policy(m)
+        if env_cfg is None:
+            env_cfg, first = cfg, m
+        elif cfg.to_dict() != env_cfg.to_dict():
+            a, b = env_cfg.to_dict(), cfg.to_dict()
+            key = next(k for k in a if a[k] != b.get(k))
+            raise ValueError(f"ensemble {where}: member {m} was trained on another task than "
+                             f"{first} ({key}: {b.get(key)!r} against {a[key]!r})")
+        actors.append(actor.eval())
+    return actors, env_cfg
+
+
+def run_config(path: Path):
+    """The training config (config.yaml) of a run directory; of its first member for an
+    ensemble (the members' evaluation settings)."""
+    from omegaconf import OmegaConf
+
+    path = Path(path)
+    if (path / ENSEMBLE_FILE).is_file():
+        path = ensemble_members(path)[0]
+    return OmegaConf.load(path / "config.yaml")
 
 
 def write_curve(path: Path, rows: list[dict]) -> None:
