@@ -9,7 +9,8 @@ jitter: how late each tick starts against its fixed-rate schedule. The loop is
 between ticks, so the tick itself runs alone on the pinned core (one core, one torch /
 onnxruntime thread).
 
-Policies: 2 quads the trained ``results/outdoor2q`` actor; 12 quads an untrained actor of
+Policies: 2 quads the trained ``results/outdoor2q`` actor (``--run``: any trained run or
+ensemble, flown where ``--agents`` is its number of quads); 12 quads an untrained actor of
 the same architecture for the swarm12 task (latency does not depend on the weights; the
 state limits are opened so that its wandering quads are not rejected). A mission that ends
 starts again on the next evaluation world (a world the policy does not finish runs on to
@@ -59,7 +60,8 @@ def parse() -> argparse.Namespace:
     p.add_argument("--setpoint-copies", type=int, nargs="+", default=[2],
                    help="guide setpoint_copies: each setpoint sent N times (a row per N)")
     p.add_argument("--run", default="results/outdoor2q",
-                   help="trained 2-quad policy to fly (run or results dir)")
+                   help="trained policy to fly where --agents is its number of quads (run, "
+                        "results or ensemble dir); other counts fly an untrained actor")
     p.add_argument("--out", type=Path, default=None, help="write the JSON record here")
     return p.parse_args()
 
@@ -113,10 +115,13 @@ def actor_for(q: int, policy: str, run: str = "results/outdoor2q"):
     from runway_rl.envs import RunwayInspectionEnv, preset
     from runway_rl.training.artifacts import load_policy
 
-    if q == 2:
-        actor, cfg = load_policy(run)
-        hidden = [m.out_features for m in actor.modules() if isinstance(m, torch.nn.Linear)][:-1]
+    actor, cfg = load_policy(run)
+    if cfg.n_agents == q:  # the run's own task (an ensemble's directory too)
+        first = getattr(actor, "members", [actor])[0]
+        hidden = [m.out_features for m in first.modules() if isinstance(m, torch.nn.Linear)][:-1]
         label = f"trained {run} ({'-'.join(map(str, hidden))})"
+        if hasattr(actor, "members"):
+            label += f", the median of {len(actor.members)} actors"
     else:
         cfg = preset("swarm12") if q == 12 else preset("outdoor", n_agents=q)
         env = RunwayInspectionEnv(cfg, batch_size=1)
