@@ -38,12 +38,12 @@ def task_name(default, run=None, checkpoint=None, guidance="learned") -> str:
     if src is None or guidance not in ("learned", "rollout"):  # rollout: over the run's policy
         return str(default)
     path = Path(str(src))
-    if (path / "ensemble.json").is_file():  # an ensemble: its task is its first member's
-        try:
-            import json
+    from runway_rl.training.ensemble_file import ensemble_members, is_ensemble
 
-            path = path / json.loads((path / "ensemble.json").read_text())["members"][0]
-        except Exception:  # noqa: BLE001 (a broken file: the CLI reports it when it loads the run)
+    if is_ensemble(path):  # its task is its first member's
+        try:
+            path = ensemble_members(path)[0]
+        except (ValueError, IndexError, OSError):  # the CLI reports it when it loads the run
             return str(default)
     for parent in (path, *path.parents[:2]):  # run dir, policy file, checkpoints/latest
         conf = parent / "config.yaml"

@@ -3,12 +3,13 @@
     python -m runway_rl.ensemble "runs=[results/indoor1q_improved12x128,results/indoor1q_improved12x128_seed1,...]" \\
         out=results/indoor1q_median5
 
-Writes ``out/ensemble.json`` (the member run directories, relative to ``out``, and
-``combine: median``), then evaluates the ensemble as training evaluates its exported
-policy: the members' ``eval.seed`` worlds (``eval.final_n_worlds`` of them), the same modes,
-with the classical baselines on the same worlds (``baselines=false`` skips them); into
-``out/eval.json`` and ``out/eval.md``. ``out`` must not exist yet or be empty: nothing is
-overwritten. ``run=out`` then works wherever a run directory does (evaluate, export, guide).
+Evaluates the ensemble as training evaluates its exported policy: the members'
+``eval.seed`` worlds (``eval.final_n_worlds`` of them), the same modes, with the classical
+baselines on the same worlds (``baselines=false`` skips them). Then it writes
+``out/ensemble.json`` (the member run directories, relative to ``out``, and ``combine:
+median``), ``out/eval.json`` and ``out/eval.md``: an interrupted run writes nothing. ``out``
+must not exist yet or be empty: nothing is overwritten. The config is checked before torch
+loads. ``run=out`` then works wherever a run directory does (evaluate, export, guide).
 The members must fly one task and share their evaluation worlds (both checked, naming the
 member that differs).
 """
@@ -23,6 +24,7 @@ from omegaconf import DictConfig
 
 import runway_rl.runtime.cli_config  # noqa: F401 - registers the config schemas
 from runway_rl.training.config_error import ConfigError
+from runway_rl.training.ensemble_file import check_combine, run_config
 
 log = logging.getLogger("runway_rl.ensemble")
 EVAL_KEYS = ("seed", "final_n_worlds", "dynamics", "failure")  # what the members must share
@@ -47,14 +49,16 @@ def check(cfg: DictConfig) -> tuple[list[Path], Path]:
                           "(nothing is overwritten; choose another out=)")
     if cfg.threads < 1:
         raise ConfigError(f"threads must be >= 1 (got {cfg.threads})")
+    try:
+        check_combine(cfg.combine)
+    except ValueError as err:
+        raise ConfigError(str(err)) from None
     return runs, out
 
 
 def shared_eval(runs: list[Path]):
     """The first member's training config, after checking every member evaluates on the
     same worlds (``EVAL_KEYS`` of ``eval``)."""
-    from runway_rl.training.artifacts import run_config
-
     configs = []
     for r in runs:
         if not (r / "config.yaml").is_file():
@@ -81,8 +85,6 @@ def run(cfg: DictConfig) -> dict:
     from runway_rl.training.loop import baseline_evaluation, final_evaluation
 
     torch.set_num_threads(int(cfg.threads))
-    if cfg.combine not in artifacts.COMBINES:
-        raise ConfigError(f"combine must be one of {list(artifacts.COMBINES)} (got {cfg.combine!r})")
     try:
         actor, env_cfg = artifacts.ensemble_of(runs, out)
     except ValueError as err:

@@ -133,6 +133,17 @@ def policy_parts(actor: TensorDictSequential) -> tuple[nn.Module, torch.Tensor, 
     return actor[0].module, low, high
 
 
+def tensor_policy(actor: nn.Module):
+    """A trained actor as a tensor function obs [..., O] -> action [..., A] m/s²: its own
+    ``act`` where it has one (a ``MedianEnsembleActor``, an ``OnnxActor``), else the MLP and
+    bounds of a ``make_actor`` actor (``policy_parts``: a ValueError for anything else)."""
+    act = getattr(actor, "act", None)
+    if callable(act):
+        return act
+    mlp, low, high = policy_parts(actor)
+    return lambda obs: squash(mlp(obs), low, high)
+
+
 def squash(raw: torch.Tensor, low: torch.Tensor, high: torch.Tensor) -> torch.Tensor:
     """The actor's output layer: MLP output [..., A] -> low + (high − low)·(tanh + 1) / 2."""
     return low + (high - low) * (torch.tanh(raw) + 1) / 2

@@ -94,19 +94,14 @@ class RolloutPlanner(Guidance):
             raise ValueError(f"prune_slack must be an integer >= 0 or None, got {prune_slack!r}")
         self.prune_slack = prune_slack
         self.policy = policy
-        # (MLP, low, high): the actor as a tensor function, so the copies' steps skip the
+        # the actor as a tensor function, so the copies' steps skip the
         # TensorDict modules' dispatch (~0.5 ms of ~3 ms per step of 9 copies, indoor 1Q on one
         # core). torchrl only where a policy flies: the planner needs none.
         self._act = None  # obs [N, O] -> action [N, A] m/s²
         if policy is not None:
-            from runway_rl.d4pg.median_ensemble import MedianEnsembleActor
-            from runway_rl.d4pg.networks import policy_parts, squash
+            from runway_rl.d4pg.networks import tensor_policy
 
-            if isinstance(policy, MedianEnsembleActor):
-                self._act = policy.act
-            else:
-                mlp, low, high = policy_parts(policy)  # (a ValueError if not make_actor's)
-                self._act = lambda obs: squash(mlp(obs), low, high)
+            self._act = tensor_policy(policy)  # (a ValueError if not a trained actor)
         if compact_every < 1:
             raise ValueError(f"compact_every must be >= 1, got {compact_every!r}")
         self.base_kwargs = {"margin": margin, "backoff": backoff, "replan": "step",

@@ -39,15 +39,13 @@ class TorchPolicyFunction:
 
 def observation_policy(guidance):
     """The tensor function of ``guidance`` if it is a trained policy (torch actor of
-    ``make_actor``, or the ``act`` of an ``OnnxActor`` or a ``MedianEnsembleActor``), else
-    None (a classical guidance: TensorDict path)."""
-    from runway_rl.d4pg.median_ensemble import MedianEnsembleActor
+    ``make_actor``, or the ``act`` of one that has it: an ``OnnxActor``, a
+    ``MedianEnsembleActor``), else None (a classical guidance: TensorDict path)."""
     from runway_rl.guidance.base import Guidance
-    from runway_rl.runtime.onnx_actor import OnnxActor  # onnxruntime itself loads lazily
 
     if isinstance(guidance, Guidance):
         return None
-    if isinstance(guidance, (OnnxActor, MedianEnsembleActor)):
+    if callable(getattr(guidance, "act", None)):
         return guidance.act
     try:
         return TorchPolicyFunction(guidance)

@@ -11,7 +11,6 @@ run directory, a ``policy.pt`` file or a checkpoint directory, and an ensemble's
 from __future__ import annotations
 
 import csv
-import json
 import os
 import shutil
 from dataclasses import dataclass
@@ -21,15 +20,20 @@ import torch
 
 from runway_rl.envs import RunwayConfig
 from runway_rl.reporting.records import write_json  # the one JSON writer (eval.json, best.json)
+from runway_rl.training.ensemble_file import (
+    ENSEMBLE_FILE,
+    check_combine,
+    ensemble_members,
+    is_ensemble,
+    run_config,
+)
 
 POLICY_FILE = "policy.pt"
-ENSEMBLE_FILE = "ensemble.json"
-COMBINES = ("median",)
 ARTEFACTS = ("policy.pt", "config.yaml", "eval.json", "learning_curve.csv", "best.json",
              "resumes.yaml")
 __all__ = ["ARTEFACTS", "ENSEMBLE_FILE", "POLICY_FILE", "PolicyArtefact", "ensemble_members",
-           "ensemble_of", "export", "load_policy", "read_curve", "run_config", "write_curve", "write_ensemble",
-           "write_json"]
+           "ensemble_of", "export", "load_ensemble", "load_policy", "read_curve", "run_config",
+           "write_curve", "write_ensemble", "write_json"]
 
 
 def actor_hidden(algo) -> list[int]:
@@ -79,7 +83,7 @@ def load_policy(path: str | Path):
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"no such run, policy file or checkpoint: {path}")
-    if (path / ENSEMBLE_FILE).is_file():
+    if is_ensemble(path):
         return load_ensemble(path)
     policy_file = path / POLICY_FILE if path.is_dir() else path
     if policy_file.is_file():
@@ -100,27 +104,12 @@ def write_ensemble(out: Path, members, combine: str = "median") -> Path:
     """Write ``out/ensemble.json``: the member run directories (stored relative to ``out``)
     and how their actions combine. Checks that every member loads and that all fly one task."""
     out = Path(out)
-    if combine not in COMBINES:
-        raise ValueError(f"combine must be one of {list(COMBINES)} (got {combine!r})")
+    check_combine(combine)
     members = [Path(m) for m in members]
     _load_members(members, out)  # raises, naming the member, before anything is written
     doc = {"combine": combine, "members": [os.path.relpath(m.resolve(), out.resolve())
                                            for m in members]}
     return write_json(out / ENSEMBLE_FILE, doc)
-
-
-def ensemble_members(path: Path) -> list[Path]:
-    """The member run directories of the ensemble in directory ``path``."""
-    path = Path(path)
-    try:
-        doc = json.loads((path / ENSEMBLE_FILE).read_text())
-        members, combine = list(doc["members"]), doc.get("combine", "median")
-    except (json.JSONDecodeError, KeyError, TypeError) as err:
-        raise ValueError(f"{path / ENSEMBLE_FILE}: not an ensemble file ({err})") from None
-    if combine not in COMBINES:
-        raise ValueError(f"{path / ENSEMBLE_FILE}: combine must be one of {list(COMBINES)} "
-                         f"(got {combine!r})")
-    return [path / m for m in members]
 
 
 def load_ensemble(path: Path):
@@ -145,7 +134,7 @@ def _load_members(members: list[Path], where: Path):
     actors, env_cfg = [], None
     for m in members:
         if not (m / POLICY_FILE).is_file():
-            what = "an ensemble" if (m / ENSEMBLE_FILE).is_file() else f"no {POLICY_FILE}"
+            what = "an ensemble" if is_ensemble(m) else f"no {POLICY_FILE}"
             raise ValueError(f"ensemble {where}: member {m} is not a trained run ({what})")
         actor, cfg = load_policy(m)
         if env_cfg is None:
@@ -157,17 +146,6 @@ def _load_members(members: list[Path], where: Path):
                              f"{first} ({key}: {b.get(key)!r} against {a[key]!r})")
         actors.append(actor.eval())
     return actors, env_cfg
-
-
-def run_config(path: Path):
-    """The training config (config.yaml) of a run directory; of its first member for an
-    ensemble (the members' evaluation settings)."""
-    from omegaconf import OmegaConf
-
-    path = Path(path)
-    if (path / ENSEMBLE_FILE).is_file():
-        path = ensemble_members(path)[0]
-    return OmegaConf.load(path / "config.yaml")
 
 
 def write_curve(path: Path, rows: list[dict]) -> None:
