@@ -57,9 +57,10 @@ def steal_ms(core: int) -> float | None:
 
 
 def stall_scan(seconds: float, core: int) -> dict:
-    """Gaps (ms) between back-to-back perf_counter reads over ``seconds`` (see module doc)."""
+    """Gaps (ms) between back-to-back perf_counter reads over ``seconds`` (see module doc);
+    the steal time is the pinned core's (None when not pinned: core < 0)."""
     gaps, clock = [], time.perf_counter
-    s0 = steal_ms(core)
+    s0 = steal_ms(core) if core >= 0 else None
     t0 = last = clock()
     end = t0 + seconds
     while last < end:
@@ -68,7 +69,7 @@ def stall_scan(seconds: float, core: int) -> dict:
             gaps.append((now - last) * 1e3)
         last = now
     span = last - t0
-    s1 = steal_ms(core)
+    s1 = steal_ms(core) if core >= 0 else None
     per_s = {f">{th:g}ms": sum(g > th for g in gaps) / span for th in (0.1, 0.5, 1.0, 3.0)}
     return {"seconds": span, "gaps_per_s": per_s, "max_ms": max(gaps, default=0.0),
             "lost_share": sum(gaps) / 1e3 / span,
@@ -129,7 +130,7 @@ def main() -> None:
     info = machine()
     print(f"{info['cpu']}, {info['cores']} cores; pinned to core {args.core}; load: "
           f"{info['uptime']}")
-    scan = stall_scan(args.scan_s, max(args.core, 0))
+    scan = stall_scan(args.scan_s, args.core)
     print(f"stall scan {scan['seconds']:.1f} s: gaps per s " + ", ".join(
         f"{k} {v:.2f}" for k, v in scan["gaps_per_s"].items())
         + f"; longest {scan['max_ms']:.2f} ms; lost {100 * scan['lost_share']:.3f} %; "
