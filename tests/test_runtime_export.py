@@ -115,3 +115,27 @@ def test_onnx_policy_function_is_the_onnx_actor(exported):
     td = TensorDict({"agents": TensorDict({"observation": obs}, batch_size=[3, 2])},
                     batch_size=[3])
     assert torch.equal(fn(obs), onnx_actor(td).get(("agents", "action")))
+
+
+def test_onnx_actor_bound_rows_match_session_run(exported):
+    """Small batches (the ground station's quads) go through the IO binding: the same
+    actions as ``session.run``, for row counts that change between calls, in new tensors
+    that a later call does not overwrite; a float64 input is converted as before."""
+    from runway_rl.runtime.onnx_actor import BOUND_ROWS
+
+    _, cfg, path = exported
+    onnx_actor = OnnxActor(path)
+    obs = sample_observations(cfg, 200, seed=2)
+
+    def run(x):
+        return torch.from_numpy(onnx_actor.session.run(None, {"observation": x.numpy()})[0])
+
+    first = onnx_actor.act(obs[:2].view(1, 2, -1))
+    kept = first.clone()
+    for n in (2, 3, 1, 2, BOUND_ROWS, BOUND_ROWS + 1):
+        x = obs[n: 2 * n]
+        got = onnx_actor.act(x)
+        assert got.shape == (n, 2) and torch.equal(got, run(x))
+    assert onnx_actor._bound[1].shape[0] == BOUND_ROWS  # the last bound count
+    assert torch.equal(first, kept) and torch.equal(first.view(2, 2), run(obs[:2]))
+    assert torch.equal(onnx_actor.act(obs[:2].double()), run(obs[:2]))

@@ -217,6 +217,57 @@ def test_prewarm_leaves_the_flight_unchanged(tmp_path):
     assert len(logs[0]) == 60 and logs[0] == logs[1]
 
 
+def test_prewarm_receives_what_arrives_before_the_tick(tmp_path):
+    """With a prewarm, the states the vehicles publish before a tick are received and
+    checked in the prewarm window (the tick's own receive gets nothing), and a bad packet
+    that arrives between two ticks is counted in the next tick's record: the records' rx
+    and bad counts, and the flight, are those of ``run()`` without a prewarm."""
+    from runtime_support import trained
+
+    actor, _ = trained()
+    runs = []
+    for warm in (2.0, 0.0):
+        _, loop, vehicles, link = _station(tmp_path, actor, prewarm_ms=warm, name=f"p{warm}")
+        clock, sock = loop.clock, socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        sleep, sent = clock.sleep_until, []
+
+        def sleep_and_inject(t, sleep=sleep, link=link, sock=sock, sent=sent):
+            sleep(t)
+            if t >= 2.0 and not sent:  # one malformed datagram between two ticks
+                sent.append(sock.sendto(b"{not json", link.address))
+
+        clock.sleep_until = clock.spin_until = sleep_and_inject
+        in_tick, receive, tick = [False], link.receive, loop.tick
+        got = {True: 0, False: 0}
+
+        def counted_receive(receive=receive, got=got, in_tick=in_tick):
+            out = receive()
+            got[in_tick[0]] += len(out)
+            return out
+
+        def flagged_tick(*a, tick=tick, in_tick=in_tick, **k):
+            in_tick[0] = True
+            try:
+                return tick(*a, **k)
+            finally:
+                in_tick[0] = False
+
+        link.receive, loop.tick = counted_receive, flagged_tick
+        loop.run(max_ticks=40)
+        sock.close()
+        link.close()
+        vehicles.close()
+        ticks = read_log(tmp_path / f"p{warm}.jsonl")[1]
+        runs.append(([(t["pos"], t["cmd"], t["rx"], t["bad"]) for t in ticks], got,
+                     loop.fleet.bad["malformed"]))
+    (warm_ticks, warm_got, warm_bad), (cold_ticks, cold_got, cold_bad) = runs
+    assert len(warm_ticks) == 40 and warm_ticks == cold_ticks
+    assert warm_bad == cold_bad == 1
+    assert sum(t[3].get("malformed", 0) for t in warm_ticks) == 1
+    assert warm_got[False] > 0 and warm_got[True] == 0  # all taken in the prewarm window
+    assert cold_got[False] == 0 and cold_got[True] == warm_got[False]
+
+
 def _collections(tmp_path, between: bool) -> list[tuple[bool, int]]:
     """(inside a tick?, generation) of every garbage collection during a 120-tick
     ``run()`` whose ticks each make cyclic garbage (enough for automatic collections)."""

@@ -35,19 +35,29 @@ def observation_size(n_agents: int, delay_steps: int, action_history: bool, n_ce
     return 4 * n_agents + hist + n_cells
 
 
+def kinematics_scale(p_scale: torch.Tensor, v_max: float) -> torch.Tensor:
+    """[4]: 1 / p_scale (1/m, x and y), then 1 / v_max twice (s/m): what the observation
+    multiplies [pos, vel] by."""
+    return torch.cat([1.0 / p_scale, p_scale.new_full((2,), 1.0 / v_max)])
+
+
 def build_observation(pos: torch.Tensor, vel: torch.Tensor, history: torch.Tensor | None,
                       tiles: torch.Tensor, p_scale: torch.Tensor, v_max: float,
-                      a_max: float, others_history: bool = False) -> torch.Tensor:
+                      a_max: float, others_history: bool = False,
+                      scale: torch.Tensor | None = None) -> torch.Tensor:
     """pos, vel [B, Q, 2] (m, m/s); history [B, Q, D, 2] m/s² or None; tiles [B, S_L·S_W]
     float (−1 to inspect, +1 done); p_scale [2] m; others_history: every quad's history,
-    own first, in the cyclic order of the kinematics. Returns [B, Q, O] float.
+    own first, in the cyclic order of the kinematics; scale: ``kinematics_scale(p_scale,
+    v_max)`` if the caller keeps it (the ground station: three small tensor operations
+    fewer per tick). Returns [B, Q, O] float.
 
     The own + others block of quad i is the window i … i+Q−1 of the doubled list of the
     world's [pos, vel] (cyclic order, as ``cyclic_others``). One concatenation, no strided
     writes (both are slow on CPU for tiny inner dimensions).
     """
     b, q, _ = pos.shape
-    scale = torch.cat([1.0 / p_scale, p_scale.new_full((2,), 1.0 / v_max)])
+    if scale is None:
+        scale = kinematics_scale(p_scale, v_max)
     kin = torch.cat([pos, vel], dim=-1).mul_(scale)  # [B, Q, 4]
     parts = [torch.cat([kin, kin], dim=1).view(b, 8 * q).unfold(1, 4 * q, 4)[:, :q]]
     if history is not None and history.shape[2] > 0:

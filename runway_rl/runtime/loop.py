@@ -41,8 +41,10 @@ two copies nothing (RESULTS, issue 15, "Session 22"). 1 on a link short of bandw
 
 ``run()`` paces the ticks at 1/dt on the clock (accelerated by its ``time_scale``); a tick
 that overruns skips the slots it missed (the vehicles keep their last command meanwhile, and
-the history says so). It wakes ``prewarm_ms`` before each tick and, until the tick, keeps
-re-running the link's receive and send code (no packet read or sent), the tile test on a scratch
+the history says so). It wakes ``prewarm_ms`` before each tick and, until the tick, receives
+and checks the packets that arrive, at their arrival time (the tick then drains only what came
+last; it counts them among its received ones), and keeps re-running the link's receive and
+send code (nothing read or sent), the tile test on a scratch
 map, the observation and a trained policy on their last
 inputs (pure functions: the baselines are not re-run), so that the decision meets warm
 caches: after a sleep the same work is 3-6x slower, and one warm-up followed by an idle
@@ -136,6 +138,8 @@ class GuidanceLoop:
         self._flew_again = None if self._pure else guidance.flew_again
         self.addresses = addresses
         self._warm_link = getattr(link, "warm", None)  # optional in a GroundLink
+        self._polled = 0  # packets received by the prewarm's polls since the last tick
+        self._bad_mark = dict(fleet.bad)  # bad-packet counts at the end of the last tick
         self.obs = ObservationBuilder(env_cfg)
         self.tiles = TileMap(self.obs.env)
         q, d = env_cfg.n_agents, env_cfg.delay_steps
@@ -180,12 +184,24 @@ class GuidanceLoop:
         self._closed = False
         self._warm_up()
 
+    def _poll(self) -> None:
+        """Receive and check what has arrived, at its arrival time (``FleetState.ingest``);
+        the next tick counts it among its received packets."""
+        received = self.link.receive()
+        if received:
+            now, fleet = self.clock.now(), self.fleet
+            for msg, addr in received:
+                fleet.ingest(msg, addr, now)
+            self._polled += len(received)
+
     def _warm(self) -> None:
-        """Before a tick: the link's receive and send code (``warm``, if it has one), the tile
+        """Before a tick: what has arrived is received (``_poll``), then the link's receive
+        and send code runs again without effect (``warm``, if it has one), the tile
         test on a scratch copy, the observation of the last state and a pure policy on its
         last input (no state changes), so that the tick finds the code and weights in the
         caches (after a sleep, other processes have evicted
         them: 3-6x slower on a shared VM)."""
+        self._poll()
         if self._warm_link is not None:
             self._warm_link()
         with torch.inference_mode():
@@ -241,17 +257,20 @@ class GuidanceLoop:
         now = self.clock.now()
         sched = now if scheduled is None else scheduled
         fleet = self.fleet
-        bad0 = dict(fleet.bad)
+        bad0 = self._bad_mark  # the counts at the end of the last tick (polls since count)
         received = self.link.receive()
         for msg, addr in received:
             fleet.ingest(msg, addr, now)
+        n_rx, self._polled = len(received) + self._polled, 0
         fleet.update(now)
         if self.phase == "waiting":
             if self.t_wait is None:
                 if all(qd.status == "waiting" for qd in fleet.quads):
+                    self._bad_mark = dict(fleet.bad)
                     return None  # nobody yet: keep listening
                 self.t_wait = now
             if not (fleet.all_heard() or now - self.t_wait >= self.start_timeout - _EPS):
+                self._bad_mark = dict(fleet.bad)
                 return None
             self._start(now, sched)
         t_rx = time.perf_counter()
@@ -344,8 +363,9 @@ class GuidanceLoop:
         latency, cpu = t_end - t0, time.thread_time() - c0
         if cmd is not None:
             self.latencies.append(latency)
-        rec = self._record(pos_o, vel_o, cmd, sent, new_tiles, len(received), bad0, latency, jitter,
+        rec = self._record(pos_o, vel_o, cmd, sent, new_tiles, n_rx, bad0, latency, jitter,
                            (t_rx - t0, t_obs - t_rx, t_pol - t_obs, t_end - t_pol), cpu)
+        self._bad_mark = dict(fleet.bad)
         rec["kept"] = list(keep) if keep and cmd is not None else []
         if self.predict_on_no_state:
             rec["predicted"] = list(predicted) if cmd is not None else []

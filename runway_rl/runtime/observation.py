@@ -15,7 +15,7 @@ import torch
 from tensordict import TensorDict
 
 from runway_rl.envs.config import RunwayConfig
-from runway_rl.envs.observation import build_observation
+from runway_rl.envs.observation import build_observation, kinematics_scale
 from runway_rl.envs.runway_env import RunwayInspectionEnv
 
 
@@ -28,6 +28,7 @@ class ObservationBuilder:
         self.q, self.obs_dim = env.n_agents, env.obs_dim
         self.p_scale, self.park = env.p_scale, env.park
         self._bq, self._b1 = torch.Size([1, self.q]), torch.Size([1])
+        self._scale = kinematics_scale(self.p_scale, env_cfg.vel_max)  # [4], kept
 
     def observation(self, pos: torch.Tensor, vel: torch.Tensor, alive,
                     history: torch.Tensor | None, tiles: torch.Tensor,
@@ -45,7 +46,8 @@ class ObservationBuilder:
             pos, vel = torch.where(a, pos, self.park), torch.where(a, vel, 0.0)
         hist = history.unsqueeze(0) if c.action_history and history is not None else None
         obs = build_observation(pos, vel, hist, tiles * 2 - 1 if signed is None else signed,
-                                self.p_scale, c.vel_max, c.accel_max, c.others_history)
+                                self.p_scale, c.vel_max, c.accel_max, c.others_history,
+                                self._scale)
         return obs, pos, vel
 
     def build(self, pos: torch.Tensor, vel: torch.Tensor, alive: torch.Tensor,

@@ -16,6 +16,7 @@ import math
 import warnings
 from pathlib import Path
 
+import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase
@@ -24,6 +25,7 @@ from runway_rl.envs.config import RunwayConfig
 
 OBS, ACTION = ("agents", "observation"), ("agents", "action")
 META_ENV = "runway_rl.env"
+BOUND_ROWS = 64  # OnnxActor.act: up to this many rows through the IO binding
 
 
 def _need(module: str):
@@ -91,12 +93,41 @@ class OnnxActor(TensorDictModuleBase):
                              "export it with python -m runway_rl.export")
         self.env_cfg = RunwayConfig(**json.loads(meta[META_ENV]))
         self.obs_dim = int(self.session.get_inputs()[0].shape[1])
+        self._bound = None  # (IO binding, input, output) for the last row count
 
     def act(self, obs: torch.Tensor) -> torch.Tensor:
-        """obs [..., O] -> action [..., A] (float32)."""
-        x = obs.detach().to(torch.float32).reshape(-1, obs.shape[-1]).contiguous().numpy()
-        act = torch.from_numpy(self.session.run(None, {"observation": x})[0])
-        return act.view(*obs.shape[:-1], act.shape[-1])
+        """obs [..., O] -> action [..., A] (float32, a new tensor).
+
+        Up to ``BOUND_ROWS`` rows (the ground station's Q quads) run through an IO binding
+        on buffers kept for the last row count: the observation is copied into the bound
+        input and the action out of the bound output, without ``run``'s per-call name
+        lookups and array conversions (~25 µs of ~85 µs for the 512-512-512 actor at
+        N = 2; RESULTS, issue 15, "Session 28"). More rows: ``session.run``."""
+        x = obs.detach()
+        if x.dtype != torch.float32:
+            x = x.to(torch.float32)
+        x = x.reshape(-1, obs.shape[-1]).numpy()
+        n = x.shape[0]
+        if n > BOUND_ROWS:
+            act = self.session.run(None, {"observation": x})[0]
+        else:
+            if self._bound is None or self._bound[1].shape[0] != n:
+                self._bind(n)
+            binding, inp, out = self._bound
+            np.copyto(inp, x)
+            self.session.run_with_iobinding(binding)
+            act = out.copy()
+        return torch.from_numpy(act).view(*obs.shape[:-1], act.shape[-1])
+
+    def _bind(self, n: int) -> None:
+        """IO binding for n rows: input [n, O] and output [n, A] float32 numpy buffers."""
+        out_meta = self.session.get_outputs()[0]
+        inp = np.zeros((n, self.obs_dim), np.float32)
+        out = np.zeros((n, int(out_meta.shape[1])), np.float32)
+        binding = self.session.io_binding()
+        binding.bind_cpu_input(self.session.get_inputs()[0].name, inp)
+        binding.bind_output(out_meta.name, "cpu", 0, np.float32, out.shape, out.ctypes.data)
+        self._bound = (binding, inp, out)
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         td.set(ACTION, self.act(td.get(OBS)))
