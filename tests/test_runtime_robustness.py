@@ -317,6 +317,51 @@ def test_garbage_is_collected_between_ticks_only(tmp_path):
     assert any(ins for ins, _ in _collections(tmp_path, False))
 
 
+class CostClock(ManualClock):
+    """A clock that moves only by the costs charged to it (integer µs: exact sums)."""
+
+    def __init__(self):
+        super().__init__()
+        self.us = 0
+
+    def now(self):
+        return self.us / 1e6
+
+    def charge(self, us):
+        self.us += us
+
+
+def test_prewarm_fills_its_last_gap_with_the_policy_alone():
+    """Warms of 400 µs (tile test 300, policy 100) while one more ends before the tick,
+    then the policy alone (100 µs, the cost it measured last) while one more call ends
+    before it: the tick starts within one policy call of the last warm work. A classical
+    guidance is not re-run."""
+    from runtime_support import trained
+
+    actor, _ = trained()
+    link = make_ground_link("json")
+    clock = CostClock()
+    loop = make_loop(actor, outdoor2q(), link, clock)
+    pos = torch.tensor([[10.0, 3.0], [40.0, 9.0]])
+    loop._last_state = (pos, torch.ones(2, 2), torch.ones(2, dtype=torch.bool))
+    loop._last_input = loop.obs.observation(*loop._last_state, loop.history,
+                                            loop.tiles.tiles)[0]
+    act, warm_tiles = loop._act, loop.tiles.warm
+    loop._act = lambda x: (clock.charge(100), act(x))[1]
+    loop.tiles.warm = lambda p: (clock.charge(300), warm_tiles(p))[1]
+    # the first window: warms end at 2000 µs; the policy's cost is not known yet (0 µs
+    # measured at start-up on this clock), so one call runs and ends 50 µs past 2050
+    assert loop._warm_until(2050e-6) == (5, 1) and clock.us == 2100
+    # the next: warms to 4100 µs, then three 100 µs calls end at 4400, 50 µs before 4450
+    assert loop._warm_until(4450e-6) == (5, 3) and clock.us == 4400
+    link.close()
+    baseline = make_loop(make_guidance("planner", outdoor2q()), outdoor2q(),
+                         make_ground_link("json"), CostClock())
+    baseline.tiles.warm = lambda p: baseline.clock.charge(300)
+    assert baseline._warm_until(2050e-6) == (6, 0) and baseline.clock.us == 1800
+    baseline.link.close()
+
+
 def test_prewarm_repeats_until_the_tick_and_changes_nothing():
     """Before a tick the loop keeps warming (tile test, observation, policy on their last
     inputs) until one more warm-up would pass the tick; on a clock that does not move
@@ -336,11 +381,11 @@ def test_prewarm_repeats_until_the_tick_and_changes_nothing():
                                                 loop.tiles.tiles)[0]
         tiles, history = loop.tiles.tiles.clone(), loop.history.clone()
         t_end = clock.now() + 0.05
-        n = loop._warm_until(t_end)
+        n, m = loop._warm_until(t_end)
         if isinstance(clock, RealClock):
             assert n >= 3  # a warm-up takes ~1 ms: a 50 ms window holds many
             assert clock.now() < t_end + 0.02  # stops before the tick, give or take one
         else:
-            assert n == 1
+            assert (n, m) == (1, 0)  # no tail either: the clock did not move
         assert torch.equal(loop.tiles.tiles, tiles) and torch.equal(loop.history, history)
         link.close()

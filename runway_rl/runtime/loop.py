@@ -48,7 +48,10 @@ send code (nothing read or sent), the tile test on a scratch
 map, the observation and a trained policy on their last
 inputs (pure functions: the baselines are not re-run), so that the decision meets warm
 caches: after a sleep the same work is 3-6x slower, and one warm-up followed by an idle
-busy-wait recovers only part of it (RESULTS, issue 15). With ``gc_between_ticks`` (default)
+busy-wait recovers only part of it (RESULTS, issue 15). Where one more of those passes would
+end past the tick, a trained policy alone fills the rest of the window, call by call, so the
+tick starts within one policy call of the last warm work (p99 0.74-0.94 ms against 0.90-1.11 ms
+with an idle spin there, two quads, ONNX; RESULTS, "Session 28"). With ``gc_between_ticks`` (default)
 ``run()`` freezes the objects that exist when it starts (``gc.freeze``) and turns Python's
 automatic cyclic garbage collection off: it collects the young generations right after
 each tick and everything every 100 ticks, outside the tick, so a collection never lands
@@ -129,6 +132,7 @@ class GuidanceLoop:
         self._pure = not isinstance(guidance, Guidance)
         self._model_cfg = env_cfg.replace(dynamics="dynamics")  # what vehicles fly, any task
         self._last_input = None
+        self._act_cost = 0.0  # s: the prewarm's last policy-only call (0: none yet)
         self._last_state = None  # (pos, vel, alive) of the last tick, for the warm-up
         # a trained policy reads the observation alone: its tensor function, no TensorDict
         self._act = observation_policy(guidance)
@@ -216,10 +220,13 @@ class GuidanceLoop:
                 with self._deterministic:
                     self.guidance(self._last_input)
 
-    def _warm_until(self, t: float) -> int:
-        """``_warm`` again and again until one more would end past clock time t (s);
-        returns how many ran. Once only on a clock that does not move meanwhile
-        (``ManualClock``)."""
+    def _warm_until(self, t: float) -> tuple[int, int]:
+        """``_warm`` again and again until one more would end past clock time t (s), then a
+        trained policy alone on its last input until one more call would: the tick then
+        starts within one policy call of the last warm work, not after up to a whole
+        ``_warm`` of idle spinning, after which the policy's next call costs 1.5x (RESULTS,
+        issue 15, "Session 28"). Returns (warms, policy-only calls). Once only on a clock
+        that does not move meanwhile (``ManualClock``)."""
         clock = self.clock
         t0 = clock.now()
         self._warm()
@@ -227,7 +234,16 @@ class GuidanceLoop:
         while cost > 0 and clock.now() + cost < t:
             self._warm()
             n += 1
-        return n
+        m = 0
+        if cost > 0 and self._pure and self._act is not None and self._last_input is not None:
+            act, inp, c1 = self._act, self._last_input, self._act_cost
+            with torch.inference_mode():
+                while clock.now() + c1 < t:
+                    t1 = clock.now()
+                    act(inp)
+                    c1 = self._act_cost = clock.now() - t1
+                    m += 1
+        return n, m
 
     def _warm_up(self) -> None:
         """One decision on a dummy world (first calls are slow), then the guidance's state
@@ -239,7 +255,9 @@ class GuidanceLoop:
                                 0, self.failure_step)
             self.guidance(td)
             if self._act is not None:
+                t0 = self.clock.now()
                 self._act(td.get(("agents", "observation")))
+                self._act_cost = self.clock.now() - t0  # a first guess for the prewarm
         if hasattr(self.guidance, "reset"):
             self.guidance.reset()
 
