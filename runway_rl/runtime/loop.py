@@ -224,9 +224,10 @@ class GuidanceLoop:
         """``_warm`` again and again until one more would end past clock time t (s), then a
         trained policy alone on its last input until one more call would: the tick then
         starts within one policy call of the last warm work, not after up to a whole
-        ``_warm`` of idle spinning, after which the policy's next call costs 1.5x (RESULTS,
-        issue 15, "Session 28"). Returns (warms, policy-only calls). Once only on a clock
-        that does not move meanwhile (``ManualClock``)."""
+        ``_warm`` of idle spinning, after which the tick's policy part cost 0.17-0.20 ms
+        against 0.13-0.14 ms now (two quads, ONNX; RESULTS, issue 15, "Session 28"). Returns
+        (warms, policy-only calls). Once only on a clock that does not move meanwhile
+        (``ManualClock``)."""
         clock = self.clock
         t0 = clock.now()
         self._warm()
