@@ -5,7 +5,8 @@ dt (s), time_scale, started (UTC). Then one ``{"kind": "tick", ...}`` per tick: 
 t = k·dt (s), pos [Q][2] m and vel m/s (runway frame, as the guidance saw them: failed quads
 at the park point), alive, status, cmd [Q][2] m/s² (runway frame, clipped; null at the last
 tick), sent ("accel" | "hold" | null per quad), new_tiles [[j, k], ...], tiles_left, events
-(failures, returns), rx (packets), bad (bad packets per reason in this tick), latency_ms
+(failures, returns), rx (packets received since the last tick: the prewarm's polls and the
+tick's own), bad (bad packets per reason among them), latency_ms
 (wall), cpu_ms (its CPU time), jitter_ms, parts_ms (receive, observation, policy, send),
 kept (the quads sent their last command again: no new state since their last decision), and
 with ``no_new_state=predict`` predicted (the quads decided on a predicted state instead).
