@@ -139,3 +139,7 @@ def test_onnx_actor_bound_rows_match_session_run(exported):
     assert onnx_actor._bound[1].shape[0] == BOUND_ROWS  # the last bound count
     assert torch.equal(first, kept) and torch.equal(first.view(2, 2), run(obs[:2]))
     assert torch.equal(onnx_actor.act(obs[:2].double()), run(obs[:2]))
+    for rows in (2, BOUND_ROWS + 1):
+        with pytest.raises(ValueError, match="observation has 45 features, the ONNX actor "
+                                             "expects 46"):
+            onnx_actor.act(obs[:rows, :45])

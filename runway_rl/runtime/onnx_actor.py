@@ -107,7 +107,10 @@ class OnnxActor(TensorDictModuleBase):
         if x.dtype != torch.float32:
             x = x.to(torch.float32)
         x = x.reshape(-1, obs.shape[-1]).numpy()
-        n = x.shape[0]
+        n, o = x.shape
+        if o != self.obs_dim:
+            raise ValueError(f"observation has {o} features, the ONNX actor expects "
+                             f"{self.obs_dim}")
         if n > BOUND_ROWS:
             act = self.session.run(None, {"observation": x})[0]
         else:
