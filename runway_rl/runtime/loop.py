@@ -142,8 +142,8 @@ class GuidanceLoop:
         self._flew_again = None if self._pure else guidance.flew_again
         self.addresses = addresses
         self._warm_link = getattr(link, "warm", None)  # optional in a GroundLink
-        self._polled = 0  # packets received by the prewarm's polls since the last tick
-        self._bad_mark = dict(fleet.bad)  # bad-packet counts at the end of the last tick
+        self._polled = 0  # packets received (polls, the tick's own) since the last tick
+        self._bad_mark = dict(fleet.bad)  # bad-packet counts after the last tick's receive
         self.obs = ObservationBuilder(env_cfg)
         self.tiles = TileMap(self.obs.env)
         q, d = env_cfg.n_agents, env_cfg.delay_steps
@@ -188,12 +188,12 @@ class GuidanceLoop:
         self._closed = False
         self._warm_up()
 
-    def _poll(self) -> None:
-        """Receive and check what has arrived, at its arrival time (``FleetState.ingest``);
-        the next tick counts it among its received packets."""
+    def _poll(self, now: float | None = None) -> None:
+        """Receive and check what has arrived, at clock time ``now`` (default: when it is
+        read; ``FleetState.ingest``); the next tick's record counts it (``_polled``)."""
         received = self.link.receive()
         if received:
-            now, fleet = self.clock.now(), self.fleet
+            now, fleet = self.clock.now() if now is None else now, self.fleet
             for msg, addr in received:
                 fleet.ingest(msg, addr, now)
             self._polled += len(received)
@@ -276,20 +276,17 @@ class GuidanceLoop:
         now = self.clock.now()
         sched = now if scheduled is None else scheduled
         fleet = self.fleet
-        bad0 = self._bad_mark  # the counts at the end of the last tick (polls since count)
-        received = self.link.receive()
-        for msg, addr in received:
-            fleet.ingest(msg, addr, now)
-        n_rx, self._polled = len(received) + self._polled, 0
+        self._poll(now)  # what came after the prewarm's last poll
+        # packets since the last tick's receive (the prewarm's polls too); none after this
+        n_rx, self._polled = self._polled, 0
+        bad0, self._bad_mark = self._bad_mark, dict(fleet.bad)
         fleet.update(now)
         if self.phase == "waiting":
             if self.t_wait is None:
                 if all(qd.status == "waiting" for qd in fleet.quads):
-                    self._bad_mark = dict(fleet.bad)
                     return None  # nobody yet: keep listening
                 self.t_wait = now
             if not (fleet.all_heard() or now - self.t_wait >= self.start_timeout - _EPS):
-                self._bad_mark = dict(fleet.bad)
                 return None
             self._start(now, sched)
         t_rx = time.perf_counter()
@@ -384,7 +381,6 @@ class GuidanceLoop:
             self.latencies.append(latency)
         rec = self._record(pos_o, vel_o, cmd, sent, new_tiles, n_rx, bad0, latency, jitter,
                            (t_rx - t0, t_obs - t_rx, t_pol - t_obs, t_end - t_pol), cpu)
-        self._bad_mark = dict(fleet.bad)
         rec["kept"] = list(keep) if keep and cmd is not None else []
         if self.predict_on_no_state:
             rec["predicted"] = list(predicted) if cmd is not None else []
