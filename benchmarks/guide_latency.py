@@ -1,7 +1,9 @@
 """Decision latency of the ground station per tick (not a test).
 
 Latency: receive (drain the UDP socket, check every packet) -> observation (tiles, the env's
-observation) -> policy -> send (one setpoint per quad), wall time per tick, and the tick's
+observation) -> policy -> send (every copy of each quad's setpoint), wall time per tick;
+decision latency ("dec"): from the same start until every quad has been sent its setpoint
+once (the loop sends one copy to each quad before the second copies); and the tick's
 CPU time (``time.thread_time``: what it costs without the other processes sharing the core);
 jitter: how late each tick starts against its fixed-rate schedule. The loop is
 ``runtime.loop.GuidanceLoop`` with its own ``run()`` pacing on a ``RealClock``; the vehicles
@@ -153,7 +155,7 @@ def measure(q: int, policy: str, transport: str, ticks: int, time_scale: float,
     from runway_rl.runtime.transport import make_ground_link
 
     actor, cfg, label = actor_for(q, policy, run)
-    lat, cpu, jit, parts, world, overruns = [], [], [], [], 0, 0
+    lat, dec, cpu, jit, parts, world, overruns = [], [], [], [], [], 0, 0
     while len(lat) < ticks:
         clock = ManualClock() if lockstep else VehicleClock(RealClock(time_scale))
         link = make_ground_link(transport)
@@ -177,12 +179,13 @@ def measure(q: int, policy: str, transport: str, ticks: int, time_scale: float,
             vehicles.close()
         done = [r for r in rec.ticks if r["cmd"] is not None]
         lat += [r["latency_ms"] for r in done]
+        dec += [r["decision_ms"] for r in done]
         cpu += [r["cpu_ms"] for r in done]
         jit += [r["jitter_ms"] for r in done]
         parts += [r["parts_ms"] for r in done]
         overruns += loop.overruns
         world += 1
-    lat, cpu, jit, parts = lat[:ticks], cpu[:ticks], jit[:ticks], parts[:ticks]
+    lat, dec, cpu, jit, parts = lat[:ticks], dec[:ticks], cpu[:ticks], jit[:ticks], parts[:ticks]
     names = ("receive", "observation", "policy", "send")
     return {"quads": q, "policy": policy, "transport": transport, "lockstep": lockstep,
             "prewarm_ms": None if lockstep else prewarm_ms, "gc": gc, "setpoint_copies": copies,
@@ -190,6 +193,7 @@ def measure(q: int, policy: str, transport: str, ticks: int, time_scale: float,
             "weights": label,
             "ticks": len(lat), "missions": world, "overruns": overruns,
             "latency_ms": {"p50": pct(lat, 50), "p99": pct(lat, 99), "max": max(lat)},
+            "decision_ms": {"p50": pct(dec, 50), "p99": pct(dec, 99), "max": max(dec)},
             "cpu_ms": {"p50": pct(cpu, 50), "p99": pct(cpu, 99)},
             "jitter_ms": None if lockstep else {"p50": pct(jit, 50), "p99": pct(jit, 99),
                                                 "max": max(jit)},
@@ -226,6 +230,7 @@ def main() -> None:
           f"{info['uptime']}")
     rows = []
     print(f"{'Q':>3} {'policy':6} {'link':8} {'warm':>4} {'gc':7} {'p50 ms':>7} {'p99 ms':>7} {'max ms':>7} "
+          f"{'dec p50':>7} {'dec p99':>7} "
           f"{'cpu p50':>7} {'cpu p99':>7} {'jit p50':>7} {'jit p99':>7}  "
           "p50 parts: rx / obs / policy / tx (ms)")
     warms = [None] if args.lockstep else args.prewarm_ms
@@ -236,12 +241,12 @@ def main() -> None:
         r = measure(q, policy, transport, args.ticks, args.time_scale, warm or 0.0,
                     args.lockstep, args.run, gc, copies, mode)
         rows.append(r)
-        la, cp, pa = r["latency_ms"], r["cpu_ms"], r["parts_p50_ms"]
+        la, de, cp, pa = r["latency_ms"], r["decision_ms"], r["cpu_ms"], r["parts_p50_ms"]
         ji = r["jitter_ms"] or {"p50": float("nan"), "p99": float("nan")}
         print(f"{q:>3} {policy:6} {transport:8} {'-' if warm is None else f'{warm:g}':>4} "
               f"{gc:7}{'' if copies == 2 else f' x{copies}'}{'' if mode == 'predict' else ' ' + mode} "
               f"{la['p50']:7.3f} {la['p99']:7.3f} "
-              f"{la['max']:7.2f} {cp['p50']:7.3f} {cp['p99']:7.3f} {ji['p50']:7.3f} "
+              f"{la['max']:7.2f} {de['p50']:7.3f} {de['p99']:7.3f} {cp['p50']:7.3f} {cp['p99']:7.3f} {ji['p50']:7.3f} "
               f"{ji['p99']:7.3f}  " + " / ".join(f"{v:.3f}" for v in pa.values()), flush=True)
     info["uptime_after"] = machine()["uptime"]
     if args.out is not None:

@@ -8,6 +8,7 @@ import pytest
 import torch
 from runtime_support import fly, start_of
 
+from runway_rl.runtime.flight_log import read_log
 from runway_rl.runtime.guidances import load_guidance
 from runway_rl.runtime.loop import GuidanceLoop
 from runway_rl.runtime.transport import Setpoint
@@ -85,3 +86,64 @@ def test_setpoint_copies_must_be_a_positive_integer(bad, indoor):
     with pytest.raises(ValueError, match="setpoint_copies must be an integer >= 1"):
         GuidanceLoop(guidance, cfg, link=None, fleet=type("F", (), {"quads": [None]})(),
                      clock=None, setpoint_copies=bad)
+
+
+@pytest.fixture(scope="module")
+def indoor2q():
+    guidance, cfg, _ = load_guidance("learned", run="results/indoor2q")
+    return guidance, cfg.replace(dynamics="dynamics")
+
+
+@pytest.mark.parametrize("transport", ["json", "mavlink"])
+def test_every_quad_gets_one_copy_before_any_quad_gets_its_second(tmp_path, indoor2q,
+                                                                   transport):
+    """Send order per tick: quad 1, quad 2, then the copies in the same order; the record's
+    decision time (every quad sent its command once) is before the tick's end."""
+    if transport == "mavlink":
+        pytest.importorskip("pymavlink")
+    guidance, cfg = indoor2q
+    order: list = []
+
+    def record_sends(k, loop, vehicles):
+        if k == 0:
+            send = loop.link.send
+
+            def recording(sp, addr, copies=1):
+                order.append((loop.step, sp.target, copies))
+                return send(sp, addr, copies)
+            loop.link.send = recording
+
+    summary, _, veh, _ = fly(guidance, cfg, start_of(cfg, WORLD), tmp_path, name="order",
+                             transport=transport, on_tick=record_sends, max_ticks=8,
+                             setpoint_copies=3)
+    ticks = sorted({k for k, _, _ in order})
+    assert len(ticks) >= 5
+    for k in ticks[:-1]:  # the last tick may be followed by the holds
+        assert [(t, c) for s, t, c in order if s == k] == [(1, 1), (2, 1)] * 3
+    recs = [r for r in read_log(tmp_path / "order.jsonl")[1] if r.get("cmd") is not None]
+    assert recs and all(0 < r["decision_ms"] < r["latency_ms"] for r in recs)
+    assert summary["decision_ms"]["p50"] < summary["latency_ms"]["p50"]
+    assert veh.counts["setpoint_applied"] >= 3 * 2 * (len(ticks) - 1)
+
+
+def test_the_json_link_encodes_a_setpoint_once_for_its_copies(monkeypatch):
+    """The same setpoint object to the same address again: the same datagram, not encoded
+    anew; a new setpoint (other values) is encoded: never a stale datagram."""
+    from runway_rl.runtime import json_udp
+
+    link = json_udp.JsonGroundLink()
+    sent, encoded = [], []
+    monkeypatch.setattr(json_udp, "send_to", lambda sock, data, addr: sent.append(data))
+    enc = json_udp.encode_setpoint
+    monkeypatch.setattr(json_udp, "encode_setpoint",
+                        lambda sp: encoded.append(sp) or enc(sp))
+    a = Setpoint(1, 100, 3135, (0.5, -0.25, 0.0), 1)
+    b = Setpoint(1, 100, 3135, (0.5, -0.75, 0.0), 1)
+    try:
+        link.send(a, ("127.0.0.1", 9))
+        link.send(a, ("127.0.0.1", 9))
+        link.send(b, ("127.0.0.1", 9))
+    finally:
+        link.close()
+    assert encoded == [a, b]
+    assert sent[0] == sent[1] == enc(a) and sent[2] == enc(b) != enc(a)

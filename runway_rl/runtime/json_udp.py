@@ -161,13 +161,21 @@ class JsonGroundLink:
         self.sock = udp_socket(host, port)
         self.address: Address = self.sock.getsockname()
         self.recent = RecentTraffic()
+        self._sent: dict = {}  # addr -> (the last setpoint sent there, its datagram)
 
     def receive(self) -> list[tuple[Message, Address]]:
         return [(decode(data), addr) for data, addr in self.recent.drain(self.sock)]
 
     def send(self, setpoint: Setpoint, addr: Address, copies: int = 1) -> None:
+        """``copies`` times the same datagram; the same setpoint object sent to ``addr``
+        again (the loop's later copies) reuses its datagram instead of encoding it anew."""
         self.recent.tx = setpoint
-        data = encode_setpoint(setpoint)  # the same datagram each time
+        last = self._sent.get(addr)
+        if last is not None and last[0] is setpoint:
+            data = last[1]
+        else:
+            data = encode_setpoint(setpoint)
+            self._sent[addr] = (setpoint, data)
         for _ in range(copies):
             send_to(self.sock, data, addr)
 

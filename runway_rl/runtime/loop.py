@@ -55,10 +55,12 @@ with an idle spin there, two quads, ONNX; RESULTS, "Session 28"). With ``gc_betw
 ``run()`` freezes the objects that exist when it starts (``gc.freeze``) and turns Python's
 automatic cyclic garbage collection off: it collects the young generations right after
 each tick and everything every 100 ticks, outside the tick, so a collection never lands
-inside a decision; on the way out the collector is as it was. Decision
-latency per tick (receive -> observation -> policy -> send, wall seconds from
-``time.perf_counter``) and tick jitter (wall s late) go to the flight log (with the tick's
-CPU time, ``time.thread_time``) and ``latencies`` / ``jitters``. A guidance with
+inside a decision; on the way out the collector is as it was. Tick
+latency (receive -> observation -> policy -> send, every copy and the tick's bookkeeping;
+wall seconds from ``time.perf_counter``), decision latency (from the same start until every
+working quad has been sent its command once: the send loop sends one copy to each quad
+before any second copy) and tick jitter (wall s late) go to the flight log (with the tick's
+CPU time, ``time.thread_time``) and ``latencies`` / ``decisions`` / ``jitters``. A guidance with
 ``tick_record()`` / ``summary_record()`` adds their fields to a decision's record / the
 summary (the lookahead: ``lookahead_cut``, a decision out of its budget).
 """
@@ -182,6 +184,8 @@ class GuidanceLoop:
         self.end_reason: str | None = None
         self.solve_time: float | None = None
         self.latencies: list[float] = []  # s per decision tick
+        self.decisions: list[float] = []  # s per decision tick, until every quad has one copy
+        self._t_decided = 0.0
         self.jitters: list[float] = []  # s late per tick (run() only)
         self.overruns = 0  # slots skipped
         self.bad_commands = 0
@@ -377,10 +381,13 @@ class GuidanceLoop:
         self.prev_alive = alive_l
         t_end = time.perf_counter()
         latency, cpu = t_end - t0, time.thread_time() - c0
+        decision = self._t_decided - t0 if cmd is not None else None
         if cmd is not None:
             self.latencies.append(latency)
+            self.decisions.append(decision)
         rec = self._record(pos_o, vel_o, cmd, sent, new_tiles, n_rx, bad0, latency, jitter,
                            (t_rx - t0, t_obs - t_rx, t_pol - t_obs, t_end - t_pol), cpu)
+        rec["decision_ms"] = None if decision is None else decision * 1e3
         rec["kept"] = list(keep) if keep and cmd is not None else []
         if self.predict_on_no_state:
             rec["predicted"] = list(predicted) if cmd is not None else []
@@ -534,10 +541,11 @@ class GuidanceLoop:
 
     def _send(self, cmd: list, alive: list, now: float) -> list:
         """Acceleration setpoints cmd [Q][2] (runway m/s²) to the working quads, in NED;
-        holds to those back but out; each ``setpoint_copies`` times. Returns what each quad
-        was sent."""
+        holds to those back but out; each ``setpoint_copies`` times: first one copy to every
+        quad (then ``_t_decided``), then the other copies. Returns what each quad was sent."""
         frame, ms = self.fleet.frame, round(now * 1000)
         sent: list = []
+        out = []
         for i, qd in enumerate(self.fleet.quads):
             addr = self._address(i)
             kind = "accel" if alive[i] else ("hold" if qd.back else None)
@@ -549,8 +557,14 @@ class GuidanceLoop:
                 sp = Setpoint(qd.sysid, ms, TYPE_MASK_ACCEL, (an, ae, 0.0), frame.down)
             else:
                 sp = Setpoint(qd.sysid, ms, TYPE_MASK_HOLD, (0.0, 0.0, 0.0), frame.down)
-            self.link.send(sp, addr, self.setpoint_copies)
+            self.link.send(sp, addr)
+            out.append((sp, addr))
             sent.append(kind)
+        # every quad has its command once: the decision is out; then the other copies
+        self._t_decided = time.perf_counter()
+        for _ in range(self.setpoint_copies - 1):
+            for sp, addr in out:
+                self.link.send(sp, addr)
         return sent
 
     # ------------------------------------------------------------------ record
@@ -656,6 +670,7 @@ class GuidanceLoop:
 
     def summary(self) -> dict:
         lat = sorted(self.latencies)
+        dec = sorted(self.decisions)
         jit = sorted(self.jitters)
 
         def pct(xs, p):
@@ -677,6 +692,8 @@ class GuidanceLoop:
             "predicted_ahead": self.predicted_ahead,
             "latency_ms": {"p50": pct(lat, 50), "p99": pct(lat, 99),
                            "max": lat[-1] * 1e3 if lat else None, "n": len(lat)},
+            "decision_ms": {"p50": pct(dec, 50), "p99": pct(dec, 99),
+                            "max": dec[-1] * 1e3 if dec else None},
             "jitter_ms": {"p50": pct(jit, 50), "p99": pct(jit, 99),
                           "max": jit[-1] * 1e3 if jit else None},
         } | (self._summary_record() if self._summary_record is not None else {})
