@@ -7,7 +7,8 @@ at the park point), alive, status, cmd [Q][2] m/s² (runway frame, clipped; null
 tick), sent ("accel" | "hold" | null per quad), new_tiles [[j, k], ...], tiles_left, events
 (failures, returns), rx (packets received since the last tick: the prewarm's polls and the
 tick's own), bad (bad packets per reason among them), latency_ms
-(wall), cpu_ms (its CPU time), jitter_ms, parts_ms (receive, observation, policy, send),
+(wall, the whole tick), decision_ms (wall, until every working quad was sent its command once;
+null without a command), cpu_ms (its CPU time), jitter_ms, parts_ms (receive, observation, policy, send),
 kept (the quads sent their last command again: no new state since their last decision), and
 with ``no_new_state=predict`` predicted (the quads decided on a predicted state instead).
 Last ``{"kind": "end", ...}``: the loop's summary (reason, solve_time, counters, latency
