@@ -185,7 +185,6 @@ class GuidanceLoop:
         self.solve_time: float | None = None
         self.latencies: list[float] = []  # s per decision tick
         self.decisions: list[float] = []  # s per decision tick, until every quad has one copy
-        self._t_decided = 0.0
         self.jitters: list[float] = []  # s late per tick (run() only)
         self.overruns = 0  # slots skipped
         self.bad_commands = 0
@@ -296,7 +295,7 @@ class GuidanceLoop:
         t_rx = time.perf_counter()
         slot = round((sched - self.t_start) / self.dt)
         alive_l = fleet.alive
-        cmd = sent = None
+        cmd = sent = t_decided = None
         with torch.inference_mode():
             for _ in range(max(0, slot - self.step - 1)):  # skipped slots: last command kept
                 self._push_history(self.last_cmd)
@@ -368,7 +367,7 @@ class GuidanceLoop:
                     for i in keep or ():
                         cmd[i] = self.last_cmd[i]
                 t_pol = time.perf_counter()
-                sent = self._send(cmd, alive_l, now)
+                sent, t_decided = self._send(cmd, alive_l, now)
                 self.kept += len(keep or ())
                 self.predicted += len(predicted)
                 self._push_history(cmd, keep)
@@ -381,13 +380,12 @@ class GuidanceLoop:
         self.prev_alive = alive_l
         t_end = time.perf_counter()
         latency, cpu = t_end - t0, time.thread_time() - c0
-        decision = self._t_decided - t0 if cmd is not None else None
+        decision = None if t_decided is None else t_decided - t0
         if cmd is not None:
             self.latencies.append(latency)
             self.decisions.append(decision)
-        rec = self._record(pos_o, vel_o, cmd, sent, new_tiles, n_rx, bad0, latency, jitter,
-                           (t_rx - t0, t_obs - t_rx, t_pol - t_obs, t_end - t_pol), cpu)
-        rec["decision_ms"] = None if decision is None else decision * 1e3
+        rec = self._record(pos_o, vel_o, cmd, sent, new_tiles, n_rx, bad0, latency, decision,
+                           jitter, (t_rx - t0, t_obs - t_rx, t_pol - t_obs, t_end - t_pol), cpu)
         rec["kept"] = list(keep) if keep and cmd is not None else []
         if self.predict_on_no_state:
             rec["predicted"] = list(predicted) if cmd is not None else []
@@ -542,7 +540,8 @@ class GuidanceLoop:
     def _send(self, cmd: list, alive: list, now: float) -> list:
         """Acceleration setpoints cmd [Q][2] (runway m/s²) to the working quads, in NED;
         holds to those back but out; each ``setpoint_copies`` times: first one copy to every
-        quad (then ``_t_decided``), then the other copies. Returns what each quad was sent."""
+        quad, then the other copies. Returns (what each quad was sent, the
+        ``time.perf_counter`` at which every quad had its first copy)."""
         frame, ms = self.fleet.frame, round(now * 1000)
         sent: list = []
         out = []
@@ -561,15 +560,15 @@ class GuidanceLoop:
             out.append((sp, addr))
             sent.append(kind)
         # every quad has its command once: the decision is out; then the other copies
-        self._t_decided = time.perf_counter()
+        t_decided = time.perf_counter()
         for _ in range(self.setpoint_copies - 1):
             for sp, addr in out:
                 self.link.send(sp, addr)
-        return sent
+        return sent, t_decided
 
     # ------------------------------------------------------------------ record
-    def _record(self, pos, vel, cmd, sent, new_tiles, n_rx, bad0, latency, jitter, parts,
-                cpu) -> dict:
+    def _record(self, pos, vel, cmd, sent, new_tiles, n_rx, bad0, latency, decision, jitter,
+                parts, cpu) -> dict:
         fleet, s_w = self.fleet, self.cfg.tiles_wide
         bad = {r: n - bad0.get(r, 0) for r, n in fleet.bad.items() if n - bad0.get(r, 0)}
         return {
@@ -581,7 +580,8 @@ class GuidanceLoop:
             "sent": sent if sent is not None else [None] * len(fleet.quads),
             "new_tiles": [[i // s_w, i % s_w] for i in new_tiles],
             "tiles_left": self.tiles.n_left, "events": fleet.pop_events(),
-            "rx": n_rx, "bad": bad, "latency_ms": latency * 1e3, "cpu_ms": cpu * 1e3,
+            "rx": n_rx, "bad": bad, "latency_ms": latency * 1e3,
+            "decision_ms": None if decision is None else decision * 1e3, "cpu_ms": cpu * 1e3,
             "jitter_ms": jitter * 1e3,
             "parts_ms": [p * 1e3 for p in parts],
         }
