@@ -120,3 +120,39 @@ def test_step_replanning_intolerant_planner_keeps_the_plan_of_the_failure():
     tolerant = evaluate(cfg, make_guidance("planner", cfg, **kw), n_worlds=16,
                         failure=(0, 5.0))
     assert tolerant["success_rate"] == 1.0
+
+
+def test_a_plan_made_inside_a_lane_credits_the_turn_already_past():
+    """Outdoor 1Q mid-flight: the quad is in lane 4 (x in [0, 15.5] m) heading to −x and
+    −y, past the bound of the lane's highest pending tile (y >= 0), with lanes 0–3 and
+    the three low tiles of lane 4 pending. Credited with the lane it is in, the plan's
+    first turn is the high one, done already, and the next sweeps lane 4 down to the low
+    extreme and crosses into lane 3 at that turn. Without the credit, entering lane 4 (a
+    turn back to x = 15.5 m) costs the same for both extremes and the tie picks the low
+    one first, then a sweep of lane 3 back up."""
+    cfg = preset("outdoor")
+    ex, ey = tile_edges(cfg.length, cfg.width, cfg.tiles_long, cfg.tiles_wide,
+                        dtype=torch.float32)
+    pending = torch.zeros(1, cfg.tiles_long, cfg.tiles_wide, dtype=torch.bool)
+    pending[0, :4] = True
+    pending[0, 4, :3] = True
+    pos, vel = torch.tensor([[[9.2, 1.5]]]), torch.tensor([[[-4.5, -3.4]]])
+    plans = {credit: plan_sweeps(pending, pos, vel, torch.ones(1, 1, dtype=torch.bool),
+                                 ex, ey, a_max=cfg.accel_max, v_max=cfg.vel_max,
+                                 margin=0.2, in_lane=credit) for credit in (False, True)}
+    for p in plans.values():  # the same lanes and boundaries either way
+        assert p.axis.tolist() == [0] and p.sigma.tolist() == [[-1.0]]
+        assert p.lanes[0, 0, :2].tolist() == [[-1, 4], [4, 3]]
+        assert p.g[0, 0, :2].tolist() == [15.5, 0.0]
+    assert plans[True].side[0, 0, :3].tolist() == [1.0, -1.0, 1.0]
+    assert plans[False].side[0, 0, :3].tolist() == [-1.0, 1.0, -1.0]
+
+
+def test_receding_planner_is_as_fast_as_the_event_planner_with_one_quad():
+    """Replanning every step, the plans credit the quad with the lane it is in: 32 indoor
+    worlds in 11.64 s either way (12.04 s without the credit)."""
+    cfg = preset("indoor", dynamics="dynamics")
+    times = {replan: evaluate(cfg, make_guidance("planner", cfg, replan=replan, margin=0.3),
+                              n_worlds=32, seed=5) for replan in ("event", "step")}
+    assert times["event"]["success_rate"] == times["step"]["success_rate"] == 1.0
+    assert times["step"]["solve_time_mean"] < times["event"]["solve_time_mean"] + 0.1

@@ -197,7 +197,9 @@ def _gain_dagger(state_dir=None, after_fit=None, gain_weight=20.0, keep=True):
     from runway_rl.d4pg import make_actor
     from runway_rl.demos.dagger import dagger_pretrain
 
-    cfg = preset("indoor", tiles_long=2, tiles_wide=2, max_steps=30)
+    # 3 x 2 tiles: on 2 x 2 the receding planner, credited with the lane it is in, leaves
+    # its lookahead nothing to override on these worlds (no decisive label)
+    cfg = preset("indoor", tiles_long=3, tiles_wide=2, max_steps=40)
     env = RunwayInspectionEnv(cfg, batch_size=1)
     torch.manual_seed(0)
     actor = make_actor(env.obs_dim, env.agent_action_spec, hidden=(32, 32))
@@ -283,25 +285,28 @@ def test_the_copies_run_the_actor_as_a_tensor_function_with_the_modules_actions(
 
 @pytest.mark.parametrize("base", ["planner", "policy"])
 def test_pruning_the_copies_behind_changes_no_command_and_saves_copy_steps(base):
-    """The default prune_slack stops the copies 5 steps behind their world's first
-    finisher: every command sent over whole flights is the unpruned lookahead's, the gain
-    is the unpruned one capped at slack + 1, and fewer copy-steps are flown."""
+    """prune_slack stops the copies that many steps behind their world's first finisher
+    (default 5): every command sent over whole flights is the unpruned lookahead's, the
+    gain is the unpruned one capped at slack + 1, and fewer copy-steps are flown. Over the
+    receding planner (credited with the lane it is in) the copies of these small worlds
+    finish within 5 steps of each other, so that base prunes at a slack of 1."""
+    assert RolloutPlanner(_cfg()).prune_slack == 5
     if base == "policy":
         from runway_rl.training.artifacts import load_policy
 
         actor, cfg = load_policy("results/indoor1q")
-        cfg, kw, n = cfg.replace(dynamics="dynamics"), {"policy": actor}, 3
+        cfg, kw, n, slack = cfg.replace(dynamics="dynamics"), {"policy": actor}, 3, 5
     else:
-        cfg, kw, n = _cfg(), {"margin": 0.3}, 6
-    pruned, full = RolloutPlanner(cfg, **kw), RolloutPlanner(cfg, prune_slack=None, **kw)
-    assert pruned.prune_slack == 5
+        cfg, kw, n, slack = _cfg(), {"margin": 0.3}, 6, 1
+    pruned = RolloutPlanner(cfg, prune_slack=slack, **kw)
+    full = RolloutPlanner(cfg, prune_slack=None, **kw)
     env = RunwayInspectionEnv(cfg, batch_size=n, seed=11)
     td = env.reset(TensorDict({"agents": TensorDict(
         {"position": initial_positions(cfg, n, 11)}, batch_size=(n, 1))}, batch_size=(n,)))
     for _ in range(cfg.max_steps):
         sent = pruned(td.clone()).get(ACTION)
         assert torch.equal(sent, full(td.clone()).get(ACTION))
-        assert torch.equal(pruned.label_gain, full.label_gain.clamp_max(6))
+        assert torch.equal(pruned.label_gain, full.label_gain.clamp_max(slack + 1))
         td.set(ACTION, sent)
         td = env.step(td).get("next")
         if bool(td.get("done").all()):

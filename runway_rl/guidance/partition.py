@@ -88,8 +88,19 @@ def _lanes(pending: torch.Tensor, axis: int, edges_x, edges_y, margin: float,
     return _Lanes(axis, n, g, width, nonempty, kmin, kmax, lo_in, hi_in, tgt_lo, tgt_hi, leg)
 
 
-def _region_costs(ln: _Lanes, pos_a, vel_a, pos_o, vel_o, a_max: float, v_max: float):
+def _region_costs(ln: _Lanes, pos_a, vel_a, pos_o, vel_o, a_max: float, v_max: float,
+                  in_lane: bool = False):
     """Estimated time of every quad on every region [i0, i1] (inclusive).
+
+    A region's time is the time to reach its first lane's start (the lane's entry boundary
+    on the advance axis, the start extreme on the oscillation axis) plus its lanes' legs.
+    ``in_lane``: a quad already inside the first lane owes nothing for its entry boundary,
+    and nothing for the start extreme where it is already past that extreme's bound (as
+    the controller judges a turning point done). Without it the entry boundary behind a
+    quad that plans from inside a lane costs a turn back, the same for both extremes, and
+    the tie picks the wrong one: replanning every step, the quad then held back in the lane
+    instead of crossing into the next one at the turn (outdoor 1Q 32.71 s against 32.23 s
+    with it; RESULTS, session 30).
 
     pos_a ... [B, Q]. Returns (cost [B, Q, n, n], variant [B, Q, n, n] in 0..3 =
     2·(direction is −) + (start at the high extreme), first [B, n, n], last [B, n, n]),
@@ -110,15 +121,23 @@ def _region_costs(ln: _Lanes, pos_a, vel_a, pos_o, vel_o, a_max: float, v_max: f
     sweep = csum.gather(1, (la + 1).flatten(1)).view(b, n, n) - csum.gather(
         1, fi.flatten(1)).view(b, n, n)
     costs = []
+    pa, po = pos_a.view(b, -1, 1, 1), pos_o.view(b, -1, 1, 1)  # [B, Q, 1, 1]
     for rev in (False, True):
         lane = la if rev else fi  # the lane swept first
         g0 = ln.g[lane + 1] if rev else ln.g[lane]  # [B, n, n]
-        t_a = min_time_touch(g0.unsqueeze(1) - pos_a.view(b, -1, 1, 1),
+        t_a = min_time_touch(g0.unsqueeze(1) - pa,
                              vel_a.view(b, -1, 1, 1).expand(-1, -1, n, n), a_max, v_max)
+        if in_lane:  # [B, Q, n, n]: inside the region's first lane
+            inside = (pa >= ln.g[lane].unsqueeze(1)) & (pa <= ln.g[lane + 1].unsqueeze(1))
+            t_a = torch.where(inside, 0.0, t_a)
         for hi in (False, True):
             tgt = (ln.tgt_hi if hi else ln.tgt_lo).gather(1, lane.flatten(1)).view(b, n, n)
-            t_o = min_time_stop(tgt.unsqueeze(1) - pos_o.view(b, -1, 1, 1),
+            t_o = min_time_stop(tgt.unsqueeze(1) - po,
                                 vel_o.view(b, -1, 1, 1).expand(-1, -1, n, n), a_max, v_max)
+            if in_lane:  # and past the start extreme's bound: that turn is done already
+                bound = (ln.hi_in if hi else ln.lo_in).gather(1, lane.flatten(1))
+                bound = bound.view(b, 1, n, n)
+                t_o = torch.where(inside & ((po >= bound) if hi else (po <= bound)), 0.0, t_o)
             costs.append(torch.maximum(t_a, t_o) + sweep.unsqueeze(1))
     cost = torch.stack(costs, dim=-1)  # [B, Q, n, n, 4]
     best, variant = cost.min(dim=-1)
@@ -189,7 +208,8 @@ def _best_split(cost: torch.Tensor, alive: torch.Tensor, pos_a: torch.Tensor,
 def plan_sweeps(pending: torch.Tensor, pos: torch.Tensor, vel: torch.Tensor,
                 alive: torch.Tensor, edges_x: torch.Tensor, edges_y: torch.Tensor, *,
                 a_max: float, v_max: float, margin: float,
-                orders: str = "all", axis_bias: float = 0.0) -> SweepPlan:
+                orders: str = "all", axis_bias: float = 0.0,
+                in_lane: bool = False) -> SweepPlan:
     """Plan every world's sweeps.
 
     pending [B, S_L, S_W] bool (tiles still to inspect); pos, vel [B, Q, 2] (m, m/s),
@@ -199,6 +219,8 @@ def plan_sweeps(pending: torch.Tensor, pos: torch.Tensor, vel: torch.Tensor,
     order of their positions along the advance axis (the quads' regions never swap while
     they keep their order: see ``CoveragePlanner``). axis_bias (s): advance along y
     unless x is estimated faster by more than this (negative: the other way round).
+    in_lane: credit a quad with the lane it is in (``_region_costs``; what a plan made
+    mid-flight, every step, needs).
     """
     if orders not in ORDERS:
         raise ValueError(f"orders must be one of {ORDERS}, got {orders!r}")
@@ -208,7 +230,7 @@ def plan_sweeps(pending: torch.Tensor, pos: torch.Tensor, vel: torch.Tensor,
         ln = _lanes(pending, axis, edges_x, edges_y, margin, a_max, v_max)
         cost, variant, first, last = _region_costs(
             ln, pos[..., axis], vel[..., axis], pos[..., 1 - axis], vel[..., 1 - axis],
-            a_max, v_max)
+            a_max, v_max, in_lane)
         span, cuts = _best_split(cost, alive, pos[..., axis], orders)
         cands.append((span, ln, variant, first, last, cuts))
     use_y = cands[1][0] < cands[0][0] + axis_bias

@@ -58,9 +58,11 @@ class CoveragePlanner(Guidance):
         replan: "event" plans when an episode starts and when a quad fails, then follows
             the plan; "step" replans every step from the current state (receding
             horizon: no state kept between steps but the delay line of sent commands,
-            so the command is a function of what the quads' observations hold; ~1 s
-            slower indoors, 3 s outdoors, and 4x the compute per step; see ``orders``
-            for two quads).
+            so the command is a function of what the quads' observations hold; 4x the
+            compute per step; see ``orders`` for two quads). Its plans credit a quad with
+            the lane it is in (``plan_sweeps(in_lane=True)``): as fast as "event" with one
+            quad (256 worlds of seed 999, dynamics mode: indoor 11.58 / 11.58 s, outdoor
+            32.23 / 32.29 s at margins 0.3 / 0.2) and within 0.1 s with two.
         fault_tolerant: False makes the failure-intolerant planner: it never splits the
             area anew after a quad fails — a world keeps the plan it had when the failure
             happened (with replan "event", the plan of the episode's start; with "step", the
@@ -122,7 +124,8 @@ class CoveragePlanner(Guidance):
         new = plan_sweeps(pending[sub].view(-1, c.tiles_long, c.tiles_wide), pos[sub],
                           vel[sub], alive[sub], self.edges_x.to(pos), self.edges_y.to(pos),
                           a_max=c.accel_max, v_max=c.vel_max, margin=self.margin,
-                          orders=self.orders, axis_bias=self.axis_bias)
+                          orders=self.orders, axis_bias=self.axis_bias,
+                          in_lane=self.replan == "step")
         self.n_plans += int(sub.numel())
         old = self.plan if self.plan is not None else _blank_like(new, b)
         for name in _FIELDS:
