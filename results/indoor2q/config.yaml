@@ -106,6 +106,8 @@ demos:
   replan: step
   margin: 0.3
   fault_tolerant: true
+  failure_prob: null
+  failure_window: null
   orders: position
   axis_hold: 1.0
   worlds: 256
@@ -121,13 +123,22 @@ demos:
   q_filter: false
   pretrain_updates: 0
   dagger_rounds: 12
+  dagger_warm_rounds: 0
+  dagger_keep_warm_pairs: false
+  dagger_gain_weight: 0.0
+  dagger_repeat_prob: 0.0
   dagger_worlds: 512
   dagger_fit_steps: 2000
   dagger_batch: 512
   dagger_lr: 0.001
   dagger_bf16: auto
+  dagger_threads: 1
+  improve_rounds: 0
+  improve_worlds: 64
+  improve_fit_steps: 500
+  improve_lr: 3.0e-05
 name: indoor2q
 seed: 0
 device: auto
 resume: null
-export: null
+export: runs/s30/export_i2q_s0

@@ -141,4 +141,4 @@ name: outdoor1q
 seed: 1
 device: auto
 resume: null
-export: results/outdoor1q_seed1
+export: runs/s30/export_o1q_s1

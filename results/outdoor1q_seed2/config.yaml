@@ -141,4 +141,4 @@ name: outdoor1q
 seed: 2
 device: auto
 resume: null
-export: results/outdoor1q_seed2
+export: runs/s30/export_o1q_s2

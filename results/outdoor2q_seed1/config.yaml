@@ -141,4 +141,4 @@ name: outdoor2q
 seed: 1
 device: auto
 resume: null
-export: runs/s28/outdoor2q_seed1
+export: runs/s30/export_o2q_s1
