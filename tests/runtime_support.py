@@ -119,14 +119,15 @@ def trained():
 @functools.lru_cache(maxsize=1)
 def learned_world(n: int = 16) -> int:
     """The first evaluation world the committed policy finishes in-process, without and
-    with quad 0 failing at FAIL_AT s (seen at once, and seen TIMEOUT late). Chosen here,
-    not hard-coded: the policy is retrained from time to time (its success with the
-    failure is ~61 %)."""
+    with quad 0 failing at FAIL_AT s (seen at once, and seen TIMEOUT late), and still flies
+    when the timeout declares quad 0 failed. Chosen here, not hard-coded: the policy is
+    retrained from time to time (session 30's finishes some worlds before 21 s)."""
     actor, cfg = trained()
     starts = initial_positions(cfg, n, SEED)
     fail = torch.full((n, cfg.n_agents), -1, dtype=torch.long)
     fail[:, 0] = round(FAIL_AT / cfg.dt)
-    ok = ~record_flight(cfg, actor, starts).done_time.isnan()
+    free = record_flight(cfg, actor, starts).done_time  # [n] s, NaN = not finished
+    ok = ~free.isnan() & (free > FAIL_AT + TIMEOUT + cfg.dt)
     ok &= ~record_flight(cfg, actor, starts, fail).done_time.isnan()
     delay = round(TIMEOUT / cfg.dt)
     for w in ok.nonzero().flatten().tolist():  # batch-1 flights are the runtime's

@@ -19,6 +19,9 @@ from runway_rl.runtime.sim_vehicles import phase_shift
 # indoor 1Q world 3: with "decide", one stall at tick 2 made the trained policy's flight
 # 25.2 s where lockstep flies 13.2 s (RESULTS, "Session 20")
 INDOOR_WORLD, STALL = 3, 2
+# indoor 1Q world 0: keeping the lost state of tick 10 costs session 30's policy 0.2 s
+# (the policy before session 30 lost 0.8 s so on world 3, where today's loses none)
+LOST_WORLD = 0
 SHORT_WORLD = 15  # outdoor 2Q, the planner: 26.4 s
 
 
@@ -88,9 +91,9 @@ def test_a_kept_command_keeps_the_history_the_vehicles_delay_line(tmp_path):
 def test_a_lost_state_predicted_is_the_state_the_vehicle_flew_to(tmp_path, indoor):
     """predict: the ground station flies the last state one step further with the command
     the vehicle's delay line applied; that is the vehicle's state to the bit, so the trained
-    policy flies the undisturbed flight. keep (the same lost state) costs world 3 0.8 s."""
+    policy flies the undisturbed flight. keep (the same lost state) costs this world a tick."""
     guidance, cfg = indoor
-    start = start_of(cfg, INDOOR_WORLD)
+    start = start_of(cfg, LOST_WORLD)
     ref, _, ref_veh, _ = fly(guidance, cfg, start, tmp_path, name="ref")
     seen = {}
 
@@ -112,7 +115,7 @@ def test_a_lost_state_predicted_is_the_state_the_vehicle_flew_to(tmp_path, indoo
     assert [(t["k"], t["predicted"]) for t in ticks if t.get("predicted")] == [(10, [0])]
     kept, _, _, _ = fly(guidance, cfg, start, tmp_path, name="keep", on_tick=lose,
                         no_new_state="keep")
-    assert kept["solve_time"] == pytest.approx(ref["solve_time"] + 0.8)
+    assert kept["solve_time"] == pytest.approx(ref["solve_time"] + cfg.dt)
 
 
 def test_predicted_states_keep_the_planners_history_the_vehicles_delay_line(tmp_path):

@@ -62,7 +62,8 @@ class CoveragePlanner(Guidance):
             compute per step; see ``orders`` for two quads). Its plans credit a quad with
             the lane it is in (``plan_sweeps(in_lane=True)``): as fast as "event" with one
             quad (256 worlds of seed 999, dynamics mode: indoor 11.58 / 11.58 s, outdoor
-            32.23 / 32.29 s at margins 0.3 / 0.2) and within 0.1 s with two.
+            32.23 / 32.31 s at margins 0.3 / 0.2) and within 0.1 s with two
+            (``benchmarks/teacher_speed.py``).
         fault_tolerant: False makes the failure-intolerant planner: it never splits the
             area anew after a quad fails — a world keeps the plan it had when the failure
             happened (with replan "event", the plan of the episode's start; with "step", the
