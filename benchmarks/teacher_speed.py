@@ -9,7 +9,7 @@ flies ``--worlds`` worlds of ``--seed`` twice: replanning every step (``replan="
 teacher DAgger imitates) and planning at events only (``replan="event"``, the baseline's mode,
 here at the teacher's margin). Experiments trained with failures also fly quad 0 failing at
 20 s. The default seed, 999, is one that no policy is selected or reported on.
-``--no-lane-credit`` plans as before session 30 (``plan_sweeps(in_lane=False)`` for the receding planner).
+``--no-lane-credit`` plans as before session 30 (``CoveragePlanner(lane_credit=False)``).
 Prints success % · mean solve time (s); ``--out FILE`` also writes the rows as JSON.
 """
 
@@ -25,7 +25,6 @@ import torch
 from runway_rl.evaluation.harness import evaluation_config, fly_seeded_worlds
 from runway_rl.evaluation.initial_conditions import parse_failure
 from runway_rl.experiments import experiment_env, load_experiment
-from runway_rl.guidance import planner as planner_module
 from runway_rl.guidance.planner import CoveragePlanner
 from runway_rl.reporting.records import write_json
 
@@ -54,9 +53,6 @@ def main() -> None:
     p.add_argument("--out", type=Path, default=None)
     args = p.parse_args()
     torch.set_num_threads(1)
-    if args.no_lane_credit:
-        plan = planner_module.plan_sweeps
-        planner_module.plan_sweeps = lambda *a, **k: plan(*a, **{**k, "in_lane": False})
     rows = []
     print(f"{args.worlds} worlds of seed {args.seed}, {args.mode} mode, load "
           f"{os.getloadavg()[0]:.2f}; success % · mean solve time s")
@@ -67,14 +63,16 @@ def main() -> None:
         if cfg.failure_prob > 0:  # trained with failures: fly one too
             failures["quad 0 fails at 20 s"] = (0, 20.0)
         for margin in args.margins or [float(demos.margin)]:
-            kw = {"margin": margin, "orders": demos.orders, "axis_hold": float(demos.axis_hold)}
+            kw = {"margin": margin, "orders": demos.orders, "axis_hold": float(demos.axis_hold),
+                  **({"lane_credit": False} if args.no_lane_credit else {})}
             for replan in ("step", "event"):
                 t0 = time.perf_counter()
                 cells = {label: fly(cfg, args.worlds, args.seed, f, replan=replan, **kw)
                          for label, f in failures.items()}
                 rows.append({"experiment": name, "replan": replan, **kw, "mode": args.mode,
                              "worlds": args.worlds, "seed": args.seed,
-                             "lane_credit": not args.no_lane_credit, "results": cells})
+                             "lane_credit": replan == "step" and not args.no_lane_credit,
+                             "results": cells})
                 print(f"{name:10s} margin {margin:.2f} {replan:5s}: " + " | ".join(
                     f"{label} {100 * r['success_rate']:.1f} · {r['solve_time_mean']:.2f}"
                     for label, r in cells.items()) + f"  ({time.perf_counter() - t0:.0f} s)",

@@ -63,7 +63,7 @@ class CoveragePlanner(Guidance):
             the lane it is in (``plan_sweeps(in_lane=True)``): as fast as "event" with one
             quad (256 worlds of seed 999, dynamics mode: indoor 11.58 / 11.58 s, outdoor
             32.23 / 32.31 s at margins 0.3 / 0.2) and within 0.1 s with two
-            (``benchmarks/teacher_speed.py``).
+            (``benchmarks/teacher_speed.py``; ``lane_credit``).
         fault_tolerant: False makes the failure-intolerant planner: it never splits the
             area anew after a quad fails — a world keeps the plan it had when the failure
             happened (with replan "event", the plan of the episode's start; with "step", the
@@ -84,13 +84,16 @@ class CoveragePlanner(Guidance):
             area's own (the axis a quad at rest at the area's centre would take) to be
             chosen. Replanning every step, near-equal estimates switch the axis back and
             forth (indoor 2Q: in 3.5 % of the steps; 0 with 1 s, at the same 6.9 s).
+        lane_credit: plans credit a quad with the lane it is in (``plan_sweeps(in_lane=)``);
+            None (default): when replanning every step. "event" keeps it off, so the
+            baseline of every table stays as it was measured.
     """
 
     REPLAN = ("event", "step")
 
     def __init__(self, cfg: RunwayConfig, margin: float = 0.1, backoff: float = 0.05,
                  replan: str = "event", fault_tolerant: bool = True, orders: str = "all",
-                 axis_hold: float = 0.0):
+                 axis_hold: float = 0.0, lane_credit: bool | None = None):
         super().__init__(cfg)
         if not 0 <= margin < 0.5:
             raise ValueError(f"margin must lie in [0, 0.5), got {margin!r}")
@@ -104,6 +107,7 @@ class CoveragePlanner(Guidance):
         if not axis_hold >= 0:
             raise ValueError(f"axis_hold must be >= 0 s, got {axis_hold!r}")
         self.fault_tolerant, self.orders = bool(fault_tolerant), orders
+        self.lane_credit = replan == "step" if lane_credit is None else bool(lane_credit)
         self.axis_bias = 0.0 if axis_hold == 0 else float(axis_hold) * (
             1.0 if self._area_axis() == 1 else -1.0)
         self._boxes = tile_boxes(self.edges_x, self.edges_y)
@@ -126,7 +130,7 @@ class CoveragePlanner(Guidance):
                           vel[sub], alive[sub], self.edges_x.to(pos), self.edges_y.to(pos),
                           a_max=c.accel_max, v_max=c.vel_max, margin=self.margin,
                           orders=self.orders, axis_bias=self.axis_bias,
-                          in_lane=self.replan == "step")
+                          in_lane=self.lane_credit)
         self.n_plans += int(sub.numel())
         old = self.plan if self.plan is not None else _blank_like(new, b)
         for name in _FIELDS:

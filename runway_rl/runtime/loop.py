@@ -537,7 +537,7 @@ class GuidanceLoop:
     def _address(self, i: int):
         return self.addresses[i] if self.addresses is not None else self.fleet.quads[i].addr
 
-    def _send(self, cmd: list, alive: list, now: float) -> list:
+    def _send(self, cmd: list, alive: list, now: float) -> tuple[list, float]:
         """Acceleration setpoints cmd [Q][2] (runway m/s²) to the working quads, in NED;
         holds to those back but out; each ``setpoint_copies`` times: first one copy to every
         quad, then the other copies. Returns (what each quad was sent, the
